@@ -118,8 +118,10 @@ class AutoencoderConfig:
     """Fraction of the trajectories held out for early stopping."""
     patience: int = 10
     """Stop after this many epochs without a better held-out loss; the best weights are kept."""
-    max_trajectories: int | None = 20_000
-    """Train on at most this many trajectories (a seeded random subset); ``None``: all."""
+    max_trajectories: int | None = 2_000
+    """Train on at most this many trajectories (a seeded random subset); ``None``: all. On a
+    100k-step buffer, 1,000 trajectories gave the same follower score as 20,000 within one seed's
+    noise at half the fit time; 2,000 keeps a margin."""
     threads: int | None = 1
     """Torch threads while training (``None``: torch's default)."""
 
