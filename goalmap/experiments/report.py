@@ -1,0 +1,312 @@
+"""The reproduction report: each claim of the paper set against the full-profile results.
+
+The paper's five claims (section 4; listed in :data:`CLAIMS`) are stated in
+words. To give each a verdict, every claim is split into checks that can be
+computed from the curves: one check per task (and, for claim 5, per part of
+the claim), each passing or failing. A claim **holds** when every check
+passes, **partly** holds when some do, and **does not hold** when none do.
+The rules are ours; they are written out in :data:`RULES` and on the
+book's reproduction page, so a reader can disagree with a rule and still
+read the numbers.
+
+Only full-profile results count; a task whose runs are not all present is
+listed as missing and left out of the verdict.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from goalmap.experiments.summary import group, mean_curve, steps_to_threshold, thresholds
+
+#: The paper's claims, by number: (experiment, words).
+CLAIMS = {
+    1: ("data-efficiency", "ours fits the task quicker than RL and BC"),
+    2: ("data-efficiency", "RL needs more than 50k steps to do better; BC never gets that low within 10k"),
+    3: ("instruction-swap", "ours adapts to a new instruction set with less data"),
+    4: ("action-swap", "with a new action space, ours re-explores only and its error drops fast"),
+    5: ("noise-ablation", "sigma = 0.5 falls fastest then rebounds after about 100k; 0.01 is slower "
+                          "without a rebound; 0.1 is the most robust"),
+}
+
+#: How each claim is checked, per task (ours).
+RULES = {
+    1: "one check against each baseline: ours reaches the success threshold with fewer steps than PPO "
+       "(environment steps), and than BC (the environment steps of its demonstrations); a method that "
+       "never reaches it counts as infinitely slow, and if neither reaches it the lower final score wins",
+    2: "(a) PPO's mean score does not reach the success threshold within 50k steps; and (b) BC's "
+       "best mean score with at most 10k demonstration steps is worse than ours at 10k steps",
+    3: "ours reaches the threshold with less adaptation data than PPO and BC (ours and BC: steps of "
+       "the new demonstrations; PPO: environment steps), with the same tie rule as claim 1",
+    4: "ours reaches the threshold in the new action space with fewer environment steps than PPO and "
+       "than BC (steps of its new demonstrations), with the same tie rule as claim 1",
+    5: "(a) 0.5 falls fastest: it reaches the threshold in the fewest steps (a tie goes to the lower "
+       "score at the first budget where the tied curves differ); (b) 0.5 rebounds: its score at the last budget is more than 10% above "
+       "its best score up to 100k; (c) 0.01 is slower: worse than 0.5 at the first budget; "
+       "(d) 0.01 does not rebound (same 10% rule); (e) 0.1 is the most robust: the lowest mean "
+       "score averaged over the whole grid",
+}
+
+
+@dataclass
+class Check:
+    """One computed check of a claim."""
+
+    task: str
+    """The task the check is about."""
+    passed: bool
+    """Whether it passes."""
+    evidence: str
+    """The numbers behind it, in words."""
+    part: str = ""
+    """Which part of the claim: ``vs PPO``, ``vs BC`` (claims 1, 3, 4) or a letter (claims 2, 5)."""
+
+
+@dataclass
+class Verdict:
+    """A claim's verdict and the checks it rests on."""
+
+    number: int
+    experiment: str
+    claim: str
+    rule: str
+    checks: list = field(default_factory=list)
+    missing: list = field(default_factory=list)
+    """Tasks left out because some of their full-profile runs are not present."""
+
+    @property
+    def verdict(self) -> str:
+        """``holds``, ``partly``, ``does not hold`` or ``not yet measured``."""
+        if not self.checks:
+            return "not yet measured"
+        n = sum(c.passed for c in self.checks)
+        return "holds" if n == len(self.checks) else ("partly" if n else "does not hold")
+
+
+# -- loading ------------------------------------------------------------------------------
+
+def load_full_results(results_dir) -> tuple[dict, dict]:
+    """The full-profile results present in ``results_dir``, by experiment, and what is missing.
+
+    Returns ``(records, missing)``: ``records[experiment]`` lists the records
+    of every (task, method) whose planned runs are all present;
+    ``missing[experiment]`` lists ``(task, method, present, planned)`` of the
+    others.
+    """
+    from goalmap.experiments import load_results_file
+    from goalmap.experiments.definitions import EXPERIMENTS, plan_runs
+
+    records, missing = {}, {}
+    for name in EXPERIMENTS:
+        records[name], missing[name] = [], []
+        for key, runs in group_runs(plan_runs(name, "full")).items():
+            paths = [r.path(results_dir) for r in runs]
+            present = [p for p in paths if p.exists()]
+            if len(present) == len(paths):
+                records[name] += [load_results_file(p) for p in paths]
+            else:
+                missing[name].append((*key, len(present), len(paths)))
+    return records, missing
+
+
+def group_runs(runs) -> dict:
+    """Planned runs grouped by (task, method)."""
+    out = {}
+    for r in runs:
+        out.setdefault((r.task, r.method), []).append(r)
+    return out
+
+
+# -- curve helpers ------------------------------------------------------------------------
+
+def _curves(records) -> dict:
+    """``{(task, method): mean curve}``."""
+    return {(t, m): mean_curve(recs) for (t, m), recs in group(records, ("task", "method")).items()}
+
+
+def _key(curve, threshold):
+    """Sort key of "fits quicker": steps to threshold (inf if never), then the final score."""
+    s = steps_to_threshold(curve, threshold)
+    return (math.inf if s is None else s, float(curve["mean"][-1]))
+
+
+def _fmt_steps(curve, threshold, unit="") -> str:
+    s = steps_to_threshold(curve, threshold)
+    return f"{s:,}{unit}" if s is not None else f"not reached in {int(curve['x'][-1]):,}{unit} " \
+        f"(final {curve['mean'][-1]:.3f})"
+
+
+def _at(curve, x):
+    """The mean score at grid point ``x`` (the point whose x is nearest)."""
+    i = int(np.argmin(np.abs(curve["x"] - x)))
+    return float(curve["mean"][i])
+
+
+def _tasks(curves, methods) -> list:
+    tasks = sorted({t for t, _ in curves})
+    return [t for t in tasks if all((t, m) in curves for m in methods)]
+
+
+def _quicker_checks(curves, others, unit_other) -> list:
+    """Claims 1, 3 and 4: ours against each of ``others`` by steps to threshold (one check each)."""
+    thr = thresholds()
+    out = []
+    for task in _tasks(curves, ("ours", *others)):
+        ours = curves[task, "ours"]
+        for m in others:
+            other = curves[task, m]
+            out.append(Check(task, _key(ours, thr[task]) < _key(other, thr[task]), part=f"vs {m.upper()}",
+                             evidence=f"ours {_fmt_steps(ours, thr[task], unit_other.get('ours', ''))}; "
+                                      f"{m.upper()} {_fmt_steps(other, thr[task], unit_other.get(m, ''))}"))
+    return out
+
+
+def _claim2_checks(curves) -> list:
+    thr = thresholds()
+    out = []
+    for task in _tasks(curves, ("ours", "ppo", "bc")):
+        ours, ppo, bc = curves[task, "ours"], curves[task, "ppo"], curves[task, "bc"]
+        reached = steps_to_threshold(ppo, thr[task])
+        out.append(Check(task, reached is None or reached > 50_000, part="a", evidence=(
+            f"PPO reaches the threshold at {reached:,} steps" if reached is not None else
+            f"PPO does not reach it within {int(ppo['x'][-1]):,} steps (final {ppo['mean'][-1]:.3f})")))
+        within = bc["x"] <= 10_000
+        bc_best = float(bc["mean"][within].min()) if within.any() else math.inf
+        ours10 = _at(ours, 10_000)
+        out.append(Check(task, bc_best > ours10, part="b", evidence=(
+            f"BC's best within 10k demonstration steps {bc_best:.3f}; ours at 10k {ours10:.3f}")))
+    return out
+
+
+def _rebounds(curve, last_x=100_000) -> tuple[bool, float, float]:
+    early = curve["x"] <= last_x
+    best = float(curve["mean"][early].min())
+    last = float(curve["mean"][-1])
+    return last > 1.1 * best, best, last
+
+
+def _speed_key(curve, curves, task, methods):
+    """Steps to threshold, then the score at the first budget where the curves of ``methods`` differ."""
+    means = np.array([curves[task, m]["mean"] for m in methods])
+    differ = np.flatnonzero(np.ptp(means, axis=0) > 1e-12)
+    i = int(differ[0]) if differ.size else 0
+    s = steps_to_threshold(curve, thresholds()[task])
+    return (math.inf if s is None else s, float(curve["mean"][i]))
+
+
+def _claim5_checks(curves) -> list:
+    methods = ("ours-sigma0.01", "ours-sigma0.1", "ours-sigma0.5")
+    thr = thresholds()
+    out = []
+    for task in _tasks(curves, methods):
+        lo, mid, hi = (curves[task, m] for m in methods)
+        speed = {m: _speed_key(curves[task, m], curves, task, methods) for m in methods}
+        fastest = min(speed, key=speed.get)
+        words = ", ".join(f"{m.removeprefix('ours-sigma')}: {_fmt_steps(curves[task, m], thr[task])}"
+                          for m in methods)
+        out.append(Check(task, fastest == "ours-sigma0.5", part="a", evidence=f"steps to threshold {words}"))
+        reb, best, last = _rebounds(hi)
+        out.append(Check(task, reb, part="b", evidence=(
+            f"0.5: best up to 100k {best:.3f}, at {int(hi['x'][-1]):,} {last:.3f}")))
+        out.append(Check(task, speed["ours-sigma0.01"] > speed["ours-sigma0.5"], part="c",
+                         evidence=f"steps to threshold {words}"))
+        reb, best, last = _rebounds(lo)
+        out.append(Check(task, not reb, part="d", evidence=(
+            f"0.01: best up to 100k {best:.3f}, at {int(lo['x'][-1]):,} {last:.3f}")))
+        avg = {m: float(np.mean(curves[task, m]["mean"])) for m in methods}
+        out.append(Check(task, min(avg, key=avg.get) == "ours-sigma0.1", part="e", evidence=(
+            "mean over the grid: " + ", ".join(f"{m.removeprefix('ours-sigma')}: {v:.3f}"
+                                                for m, v in avg.items()))))
+    return out
+
+
+def verdicts(results_dir) -> list[Verdict]:
+    """The verdict of every claim of :data:`CLAIMS` from the full-profile results in ``results_dir``."""
+    records, missing = load_full_results(Path(results_dir))
+    out = []
+    for n, (exp, text) in CLAIMS.items():
+        curves = _curves(records[exp])
+        units = {m: f" {u}" for m, u in X_UNITS[exp].items()}
+        if n in (1, 3, 4):
+            checks = _quicker_checks(curves, ("ppo", "bc"), units)
+        elif n == 2:
+            checks = _claim2_checks(curves)
+        else:
+            checks = _claim5_checks(curves)
+        gone = sorted({t for t, *_ in missing[exp]})
+        out.append(Verdict(n, exp, text, RULES[n], checks, gone))
+    return out
+
+
+# -- Markdown -----------------------------------------------------------------------------
+
+def verdict_markdown(results_dir) -> str:
+    """The reproduction table: one row per claim, with its verdict and the checks' numbers."""
+    from goalmap.plots import markdown_table
+
+    rows = []
+    for v in verdicts(results_dir):
+        passed = sum(c.passed for c in v.checks)
+        detail = f"{passed} of {len(v.checks)} checks pass" if v.checks else "no complete results"
+        if v.missing:
+            detail += f"; not yet measured on {', '.join(v.missing)}"
+        rows.append([f"({v.number}) {v.claim}", v.experiment, detail, f"**{v.verdict}**"])
+    return markdown_table(["claim of the paper", "experiment", "measured", "verdict"], rows)
+
+
+def checks_markdown(results_dir, number: int) -> str:
+    """The checks of claim ``number``, one row each, with their numbers."""
+    from goalmap.plots import markdown_table
+
+    v = next(v for v in verdicts(results_dir) if v.number == number)
+    if not v.checks:
+        return "*No complete full-profile results for this claim yet.*"
+    rows = [[c.task, c.part, "yes" if c.passed else "no", c.evidence] for c in v.checks]
+    header = ["task", "part", "passes", "numbers"]
+    return markdown_table(header, rows)
+
+
+#: The x axis of each experiment's steps to threshold, per method (default: environment steps).
+X_UNITS = {
+    "data-efficiency": {"bc": "demonstration steps"},
+    "instruction-swap": {"ours": "new demonstration steps", "bc": "new demonstration steps",
+                         "ppo": "further environment steps"},
+    "action-swap": {"bc": "demonstration steps"},
+    "noise-ablation": {},
+}
+
+
+def steps_markdown(results_dir, experiment: str) -> str:
+    """Steps to the success threshold of every (task, method) of ``experiment``: one row per task.
+
+    Each cell is the first budget at which the mean score over seeds is at
+    or below the task's threshold, in the units of :data:`X_UNITS`; "not
+    reached" gives the largest budget and the final mean score instead.
+    """
+    from goalmap.experiments.definitions import methods_of
+    from goalmap.plots import markdown_table
+    from goalmap.tasks import TASK_NAMES
+
+    records, missing = load_full_results(Path(results_dir))
+    if experiment not in records:
+        raise ValueError(f"experiment must be one of {tuple(records)}, got {experiment!r}")
+    curves = _curves(records[experiment])
+    absent = {(t, m): (p, n) for t, m, p, n in missing[experiment]}
+    thr = thresholds()
+    methods = methods_of(experiment)
+    rows = []
+    for task in TASK_NAMES:
+        cells = [task]
+        for m in methods:
+            if (task, m) in curves:
+                cells.append(_fmt_steps(curves[task, m], thr[task]))
+            else:
+                p, n = absent[task, m]
+                cells.append(f"not yet measured ({p} of {n} runs)")
+        rows.append(cells)
+    header = ["task", *(f"{m} ({X_UNITS[experiment].get(m, 'environment steps')})" for m in methods)]
+    return markdown_table(header, rows)

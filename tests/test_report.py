@@ -1,0 +1,77 @@
+"""The reproduction report: verdicts computed from full-profile results files."""
+
+import pytest
+
+from goalmap.experiments import PROJECT_ROOT, plan_runs, report
+from goalmap.io import write_json_atomic
+
+
+def _write(tmp_path, experiment, task, curves):
+    """Full-profile results of ``experiment`` on ``task``: ``curves[method]`` is a list of (x, score)."""
+    for run in plan_runs(experiment, "full", tasks=[task]):
+        if run.method not in curves:
+            continue
+        pts = [{"steps": x, "score": y * (1 + 0.01 * run.seed)} for x, y in curves[run.method]]
+        write_json_atomic(run.path(tmp_path), {
+            "experiment": experiment, "task": task, "method": run.method, "seed": run.seed, "profile": "full",
+            "config": run.config, "curve": pts, "goalmap_version": "0", "wall_time_s": 1.0,
+            "run_id": run.run_id})
+
+
+GRID = [1_000, 10_000, 100_000]
+
+
+def test_claim1_checks_each_baseline_and_names_missing_tasks(tmp_path):
+    # masspoint-goal (threshold 0.1): ours reaches it at 10k, PPO never, BC at 300 demo steps.
+    _write(tmp_path, "data-efficiency", "masspoint-goal", {
+        "ours": [(x, y) for x, y in zip(GRID, (0.5, 0.05, 0.02))],
+        "ppo": [(x, y) for x, y in zip(GRID, (0.6, 0.4, 0.3))],
+        "bc": [(100, 0.3), (300, 0.05)],
+    })
+    v = {v.number: v for v in report.verdicts(tmp_path)}
+    checks = {c.part: c for c in v[1].checks}
+    assert set(checks) == {"vs PPO", "vs BC"}
+    assert checks["vs PPO"].passed and not checks["vs BC"].passed
+    assert "10,000" in checks["vs PPO"].evidence and "300" in checks["vs BC"].evidence
+    assert v[1].verdict == "partly"
+    assert v[1].missing == ["masspoint-traj", "reacher-goal", "reacher-traj"]
+    # Claim 2: PPO never reaches the threshold (a passes); BC's best within 10k is below ours at 10k (b fails).
+    parts = {c.part: c.passed for c in v[2].checks}
+    assert parts == {"a": True, "b": False}
+    # Experiments without results have no verdict.
+    assert v[3].verdict == v[4].verdict == v[5].verdict == "not yet measured"
+
+
+def test_incomplete_runs_do_not_count(tmp_path):
+    _write(tmp_path, "data-efficiency", "reacher-goal", {
+        "ours": [(x, 0.01) for x in GRID], "ppo": [(x, 0.05) for x in GRID], "bc": [(100, 0.05)]})
+    next(p for p in (tmp_path / "data-efficiency").glob("reacher-goal-ours-s3-*.json")).unlink()
+    v = report.verdicts(tmp_path)[0]
+    assert v.checks == [] and v.verdict == "not yet measured"
+    assert "not yet measured (4 of 5 runs)" in report.steps_markdown(tmp_path, "data-efficiency")
+
+
+def test_noise_ablation_rebound_and_speed(tmp_path):
+    grid = [1_000, 10_000, 100_000, 200_000]
+    _write(tmp_path, "noise-ablation", "masspoint-goal", {
+        "ours-sigma0.01": [(x, y) for x, y in zip(grid, (0.6, 0.3, 0.09, 0.08))],
+        "ours-sigma0.1": [(x, y) for x, y in zip(grid, (0.6, 0.09, 0.05, 0.05))],
+        "ours-sigma0.5": [(x, y) for x, y in zip(grid, (0.6, 0.08, 0.04, 0.2))],
+    })
+    checks = {c.part: c.passed for c in report.verdicts(tmp_path)[4].checks}
+    # 0.5 is fastest (10k, tie broken by the score there), rebounds; 0.01 is slower and does not rebound;
+    # 0.1 has the lowest mean over the grid.
+    assert checks == {"a": True, "b": True, "c": True, "d": True, "e": True}
+
+
+def test_steps_markdown_rejects_an_unknown_experiment(tmp_path):
+    with pytest.raises(ValueError, match="experiment"):
+        report.steps_markdown(tmp_path, "no-such-experiment")
+
+
+def test_committed_results_give_a_verdict_for_every_claim():
+    table = report.verdict_markdown(PROJECT_ROOT / "results")
+    for n in report.CLAIMS:
+        assert f"| ({n}) " in table
+    # The goal tasks' full results are all committed, so every claim has checks to rest on.
+    assert all(v.checks for v in report.verdicts(PROJECT_ROOT / "results"))
