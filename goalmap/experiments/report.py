@@ -21,7 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
-from goalmap.experiments.summary import group, mean_curve, steps_to_threshold, thresholds
+from goalmap.experiments.summary import (
+    group,
+    mean_curve,
+    steps_to_threshold,
+    thresholds,
+)
 
 #: The paper's claims, by number: (experiment, words).
 CLAIMS = {
@@ -203,7 +208,7 @@ def _claim5_checks(curves) -> list:
     thr = thresholds()
     out = []
     for task in _tasks(curves, methods):
-        lo, mid, hi = (curves[task, m] for m in methods)
+        lo, _, hi = (curves[task, m] for m in methods)
         speed = {m: _speed_key(curves[task, m], curves, task, methods) for m in methods}
         fastest = min(speed, key=speed.get)
         words = ", ".join(f"{m.removeprefix('ours-sigma')}: {_fmt_steps(curves[task, m], thr[task])}"
