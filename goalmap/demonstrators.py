@@ -7,7 +7,7 @@ simulator's state (heading, joint velocities) to steer, which is fine for a
 stand-in for a person. It records its actions, which only the behaviour
 cloning baseline may use; the method of the paper sees only the observations.
 
-Every constant here is ours (SPEC section 2) and lives in :class:`DemoConfig`.
+Every constant here is ours (the book, chapter 1) and lives in :class:`DemoConfig`.
 """
 
 from __future__ import annotations

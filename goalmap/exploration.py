@@ -32,7 +32,7 @@ The line numbers in the loop's comments are those of the GEP pseudo-code in
 the book's chapter 2 (``notebooks/02_goal_exploration.md``), written from the
 paper's prose (it has no pseudo-code of its own).
 
-Exploration metrics (SPEC section 3): :func:`coverage`, the fraction of a
+Exploration metrics (the book, chapter 2): :func:`coverage`, the fraction of a
 20 x 20 grid over the goal bounds holding a goal, and :func:`diversity`, the
 mean distance of each goal to its 3 nearest neighbours.
 """
@@ -70,9 +70,9 @@ class GEPConfig:
     batch_size: int = 32
     """Candidates rolled out together in one round (one batched ``task.rollout`` call)."""
     noise: float = 0.1
-    """Standard deviation ``sigma`` of the Gaussian parameter-space noise (SPEC: 0.1; ablation 0.01, 0.5)."""
+    """Standard deviation ``sigma`` of the Gaussian parameter-space noise (ours: 0.1; the ablation compares 0.01 and 0.5)."""
     k: int = 1
-    """Nearest buffer goals considered per sampled goal (paper: k-nearest neighbour, SPEC: ``k = 1``);
+    """Nearest buffer goals considered per sampled goal (paper: k-nearest neighbour; ours: ``k = 1``);
     with ``k > 1`` one of the ``k`` is drawn uniformly."""
     param_low: float = -1.0
     """Lower bound of the uniform bootstrap distribution (paper: ``U[-1, 1]``)."""

@@ -2,7 +2,7 @@
 
 Given goals, GSP returns the buffer entries whose goals are nearest, and so
 the controllers to run (:func:`nearest_policies`). It is the last step of
-both variants of the paper (SPEC section 4):
+both variants of the paper (the book, chapters 3 and 4):
 
 - **(b) CEM, then nearest.** The cross-entropy method finds
   ``g* = argmin_g Dist_phi(c, g)`` in the continuous goal space; GSP then

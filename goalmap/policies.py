@@ -3,7 +3,7 @@
 A population of controllers is one ``(n, param_dim)`` array, so that the
 Goal Exploration Process can perturb, store and roll out many at once
 (paper section 3.3.1). One hidden layer of 16 tanh units and a tanh output
-scaled to the action bounds are ours (SPEC section 3).
+scaled to the action bounds are ours (the book, chapter 2).
 
 Layout of one parameter vector, row-major::
 

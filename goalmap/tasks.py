@@ -2,7 +2,7 @@
 
 A :class:`Task` is what every other part of goalmap takes: exploration rolls
 out its controllers, the follower and the baselines learn from its
-demonstrations and are scored by its metric (SPEC section 7).
+demonstrations and are scored by its metric (the README).
 """
 
 from __future__ import annotations

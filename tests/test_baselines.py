@@ -88,7 +88,7 @@ def _replay(task, demos, row, **kw):
 
 
 def test_reward_goal_task(tasks):
-    # SPEC section 5 (ours): -||pos - target|| / T, the last step charged for the steps left
+    # the book, chapter 5 (ours): -||pos - target|| / T, the last step charged for the steps left
     task = tasks["masspoint-goal"]
     demos = task.demonstrate(1, seed=2)
     for row in range(len(demos)):

@@ -1,4 +1,4 @@
-"""The paper's two baselines (section 4.1.3, SPEC section 5).
+"""The paper's two baselines (paper section 4.1.3; the book, chapter 5).
 
 - :mod:`goalmap.baselines.ppo`: reinforcement learning, Stable-Baselines3
   PPO on a hand-designed dense reward.

@@ -1,8 +1,8 @@
 """The imitation-learning baseline: behaviour cloning of the demonstrator's actions.
 
 Behaviour cloning (Pomerleau, 1991; Bain and Sammut, 1995) regresses the
-demonstrator's action on what the agent observes (paper section 4.1.3; SPEC
-section 5): an MLP ``(position, instruction code, phase t / T) -> action``
+demonstrator's action on what the agent observes (paper section 4.1.3; the book,
+chapter 5): an MLP ``(position, instruction code, phase t / T) -> action``
 trained by mean squared error on every ``(observation, action)`` pair of the
 demonstrations, in plain torch. It needs the action labels, which the
 paper's method never reads; and it learns only where the demonstrations go.

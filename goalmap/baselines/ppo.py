@@ -4,7 +4,7 @@ The paper trains "proximal policy optimization proposed by OpenAI"
 (Schulman et al., 2017; section 4.1.3); we use Stable-Baselines3's PPO
 (Raffin et al., 2021) on :class:`goalmap.baselines.wrapper.InstructionEnv`:
 observation (position, instruction code, phase), one instruction per
-episode, and the dense reward of SPEC section 5 (ours). That reward is the
+episode, and the dense reward of :mod:`goalmap.baselines.wrapper` (ours). That reward is the
 one thing the paper's method does not need.
 
 Hyperparameters (:class:`PPOConfig`): Stable-Baselines3's defaults for
@@ -45,7 +45,7 @@ from goalmap.baselines.wrapper import (
 from goalmap.io import write_bytes_atomic
 from goalmap.tasks import Task, Trajectories
 
-#: Step counts of experiment E1 (SPEC section 6): the default evaluation grid.
+#: Step counts of experiment E1 (the book, chapters 6 to 9): the default evaluation grid.
 EVAL_GRID = (1_000, 2_000, 5_000, 10_000, 20_000, 50_000, 100_000)
 
 #: Version tag of the saved files.

@@ -6,11 +6,11 @@ instructions, so the instruction must be part of what they observe. The
 
     ``[ position (2) | instruction code (code_dim) | phase t / T (1) ]``
 
-(SPEC section 5). Each episode draws its instruction from the environment's
+(the book, chapter 5). Each episode draws its instruction from the environment's
 own ``np_random`` (or takes it from ``reset(options={"instruction": k})``).
 
 It also gives the reinforcement-learning baseline the reward it needs. The
-task's environments have none; the dense reward here is ours (SPEC section 5):
+task's environments have none; the dense reward here is ours (the book, chapter 5):
 
     ``r_t = -||o_t - current target||``
 
@@ -109,7 +109,7 @@ class InstructionEnv(gym.Env):
     in ``[0, 1]``.
 
     ## Rewards
-    ``-||o_t - current target|| / T`` (ours, SPEC section 5): the current
+    ``-||o_t - current target|| / T`` (ours; the book, chapter 5): the current
     target is the waypoint until it has been passed within ``r_touch``, then
     the target. With ``remaining_route`` (default), before the waypoint is
     passed ``||waypoint - target||`` is added to the distance (the length of
@@ -206,7 +206,7 @@ class InstructionEnv(gym.Env):
     def step(self, action):
         pos, _, terminated, truncated, info = self.env.step(action)
         self._t += 1
-        # SPEC section 5 (ours): -||pos - current target||, before the switch at this step
+        # the book, chapter 5 (ours): -||pos - current target||, before the switch at this step
         c = self._current()
         dist = math.hypot(float(pos[0]) - c[0], float(pos[1]) - c[1])
         to_go = dist

@@ -4,7 +4,7 @@ The paper's 2-D mass point (section 4.1.1): a 2 x 2 arena bounded by walls,
 the agent starts in the lower part, moves forward at a fixed speed and turns
 by a bounded angle each step; it observes only its position and has at most
 50 steps. The step rule and every constant not given by the paper are ours
-(SPEC section 2) and live in :class:`MassPointConfig`.
+(the book, chapter 1) and live in :class:`MassPointConfig`.
 
 The step rule is written once, in :func:`step`, and shared by the Gymnasium
 environment (one agent) and the batched rollout (a population), so that the

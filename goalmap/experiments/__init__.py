@@ -1,4 +1,4 @@
-"""The paper's experiments (SPEC section 6): definitions, the sweep runner and summaries.
+"""The paper's experiments (the book, chapters 6 to 9): definitions, the sweep runner and summaries.
 
 ``run_experiment("data-efficiency", "quick")`` runs every (task, method, seed)
 of an experiment, skipping the runs already in ``results/``.

@@ -1,4 +1,4 @@
-"""The four experiments of the paper (section 4; SPEC section 6), as typed configs and run functions.
+"""The four experiments of the paper (section 4; the book, chapters 6 to 9), as typed configs and run functions.
 
 Every experiment runs on the four tasks and for each of its methods; one run
 is one (experiment, task, method, seed, config) and returns a *curve*: a list
@@ -39,7 +39,7 @@ class DataEfficiencyConfig:
     """E1: score against environment steps."""
 
     grid: tuple = (1_000, 2_000, 5_000, 10_000, 20_000, 50_000, 100_000)
-    """Environment-step budgets at which every method is scored (SPEC section 6)."""
+    """Environment-step budgets at which every method is scored (the book, chapters 6 to 9)."""
     demos_per_instruction: int = 5
     """Demonstrations per instruction given to ours (observations only)."""
     bc_demos: tuple = (1, 2, 5, 10, 20)
