@@ -574,6 +574,62 @@ def figure_experiment(records, experiment: str, thresholds: dict, *, save_to=Non
     return fig
 
 
+def figure_steps_to_threshold(rows, *, save_to=None):
+    """Steps to the success threshold of every experiment, task and method, on one log axis.
+
+    ``rows`` are :func:`goalmap.experiments.report.steps_data`'s. A filled
+    marker is where the mean score first reaches the threshold; an open
+    marker with an arrow is a method that did not reach it within its
+    budget, drawn at that budget; rows not yet measured are left blank.
+    """
+    from matplotlib.figure import Figure
+
+    experiments = list(dict.fromkeys(r["experiment"] for r in rows))
+    fig = Figure(figsize=(10, 2.2 + 1.9 * len(experiments)), layout="constrained")
+    axes = fig.subplots(len(experiments), 1, squeeze=False).ravel()
+    for ax, exp in zip(axes, experiments):
+        mine = [r for r in rows if r["experiment"] == exp]
+        tasks = list(dict.fromkeys(r["task"] for r in mine))
+        methods = list(dict.fromkeys(r["method"] for r in mine))
+        for j, m in enumerate(methods):
+            dy = (j - (len(methods) - 1) / 2) * 0.22
+            for i, t in enumerate(tasks):
+                r = next(r for r in mine if r["task"] == t and r["method"] == m)
+                if r["budget"] is None:
+                    continue
+                y = i + dy
+                color = method_color(m)
+                if r["steps"] is not None:
+                    ax.plot([r["steps"]], [y], "o", color=color, ms=7, gid=f"reached-{m}")
+                else:
+                    ax.plot([r["budget"]], [y], "o", mfc="white", mec=color, mew=1.5, ms=7,
+                            gid=f"not-reached-{m}")
+                    ax.annotate("", xy=(r["budget"] * 1.8, y), xytext=(r["budget"] * 1.08, y),
+                                arrowprops={"arrowstyle": "->", "color": color, "lw": 1.2})
+        ax.set_yticks(range(len(tasks)), tasks)
+        ax.set_ylim(len(tasks) - 0.5, -0.5)
+        ax.set_xscale("log")
+        ax.set_xlim(20, 6e5)
+        ax.grid(True, axis="x", which="major", alpha=0.3)
+        ax.set_title(EXPERIMENT_TITLES.get(exp, exp), fontsize=10, loc="left")
+        ax.set_xlabel(EXPERIMENT_XLABELS.get(exp, "steps") + " to the threshold", fontsize=8)
+        from matplotlib.lines import Line2D
+
+        proxies = [Line2D([], [], ls="", marker="o", ms=7, color=method_color(m), label=method_label(m))
+                   for m in methods]
+        ax.legend(handles=proxies, loc="center left", bbox_to_anchor=(1.0, 0.5), frameon=False, fontsize=8)
+    fig.suptitle("Steps to the success threshold (open marker and arrow: not reached within the budget)",
+                 fontsize=10)
+    if save_to is not None:
+        from pathlib import Path
+
+        save_to = Path(save_to)
+        save_to.parent.mkdir(parents=True, exist_ok=True)
+        for suffix in (".png", ".svg"):
+            fig.savefig(save_to.with_suffix(suffix), dpi=120)
+    return fig
+
+
 def figure_data_efficiency(records, thresholds, **kw):
     """E1 (paper Fig. 2): score against environment steps, ours vs PPO vs BC."""
     return figure_experiment(records, "data-efficiency", thresholds, **kw)

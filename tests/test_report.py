@@ -75,3 +75,20 @@ def test_committed_results_give_a_verdict_for_every_claim():
         assert f"| ({n}) " in table
     # The goal tasks' full results are all committed, so every claim has checks to rest on.
     assert all(v.checks for v in report.verdicts(PROJECT_ROOT / "results"))
+
+
+def test_steps_figure_marks_reached_and_not_reached(tmp_path):
+    from goalmap import plots
+
+    _write(tmp_path, "data-efficiency", "masspoint-goal", {
+        "ours": [(x, y) for x, y in zip(GRID, (0.5, 0.05, 0.02))],
+        "ppo": [(x, y) for x, y in zip(GRID, (0.6, 0.4, 0.3))],
+        "bc": [(100, 0.3), (300, 0.05)],
+    })
+    rows = report.steps_data(tmp_path)
+    fig = plots.figure_steps_to_threshold(rows, save_to=tmp_path / "fig" / "steps")
+    gids = [line.get_gid() for ax in fig.axes for line in ax.get_lines()]
+    assert sorted(g for g in gids if g) == ["not-reached-ppo", "reached-bc", "reached-ours"]
+    ours = next(line for ax in fig.axes for line in ax.get_lines() if line.get_gid() == "reached-ours")
+    assert ours.get_xdata()[0] == 10_000
+    assert (tmp_path / "fig" / "steps.png").exists() and (tmp_path / "fig" / "steps.svg").exists()

@@ -285,33 +285,67 @@ X_UNITS = {
 }
 
 
-def steps_markdown(results_dir, experiment: str) -> str:
+def steps_data(results_dir) -> list[dict]:
+    """Steps to the threshold of every planned (experiment, task, method) of the full profile.
+
+    One dict per row: ``experiment``, ``task``, ``method``, ``steps`` (the
+    first budget at which the mean score over seeds is at or below the task's
+    threshold, ``None`` if never), ``budget`` (the largest budget),
+    ``final`` (the mean score there), ``unit`` (:data:`X_UNITS`) and
+    ``runs`` / ``planned`` (results present of those planned; ``steps``,
+    ``budget`` and ``final`` are ``None`` unless all are present).
+    """
+    from goalmap.experiments.definitions import EXPERIMENTS, methods_of
+    from goalmap.tasks import TASK_NAMES
+
+    records, missing = load_full_results(Path(results_dir))
+    thr = thresholds()
+    out = []
+    for exp in EXPERIMENTS:
+        curves = _curves(records[exp])
+        absent = {(t, m): (p, n) for t, m, p, n in missing[exp]}
+        for task in TASK_NAMES:
+            for m in methods_of(exp):
+                row = {"experiment": exp, "task": task, "method": m,
+                       "unit": X_UNITS[exp].get(m, "environment steps"),
+                       "steps": None, "budget": None, "final": None}
+                if (task, m) in curves:
+                    c = curves[task, m]
+                    row.update(steps=steps_to_threshold(c, thr[task]), budget=int(round(c["x"][-1])),
+                               final=float(c["mean"][-1]), runs=c["n"], planned=c["n"])
+                else:
+                    row.update(runs=absent[task, m][0], planned=absent[task, m][1])
+                out.append(row)
+    return out
+
+
+def steps_markdown(results_dir, experiment: str, data: list | None = None) -> str:
     """Steps to the success threshold of every (task, method) of ``experiment``: one row per task.
 
     Each cell is the first budget at which the mean score over seeds is at
     or below the task's threshold, in the units of :data:`X_UNITS`; "not
     reached" gives the largest budget and the final mean score instead.
     """
-    from goalmap.experiments.definitions import methods_of
+    from goalmap.experiments.definitions import EXPERIMENTS, methods_of
     from goalmap.plots import markdown_table
     from goalmap.tasks import TASK_NAMES
 
-    records, missing = load_full_results(Path(results_dir))
-    if experiment not in records:
-        raise ValueError(f"experiment must be one of {tuple(records)}, got {experiment!r}")
-    curves = _curves(records[experiment])
-    absent = {(t, m): (p, n) for t, m, p, n in missing[experiment]}
-    thr = thresholds()
+    if experiment not in EXPERIMENTS:
+        raise ValueError(f"experiment must be one of {EXPERIMENTS}, got {experiment!r}")
+    rows_by = {(r["task"], r["method"]): r for r in (data or steps_data(results_dir))
+               if r["experiment"] == experiment}
     methods = methods_of(experiment)
     rows = []
     for task in TASK_NAMES:
         cells = [task]
         for m in methods:
-            if (task, m) in curves:
-                cells.append(_fmt_steps(curves[task, m], thr[task]))
+            r = rows_by[task, m]
+            if r["budget"] is None:
+                cells.append(f"not yet measured ({r['runs']} of {r['planned']} runs)")
+            elif r["steps"] is None:
+                cells.append(f"not reached in {r['budget']:,} (final {r['final']:.3f})")
             else:
-                p, n = absent[task, m]
-                cells.append(f"not yet measured ({p} of {n} runs)")
+                cells.append(f"{r['steps']:,}")
         rows.append(cells)
     header = ["task", *(f"{m} ({X_UNITS[experiment].get(m, 'environment steps')})" for m in methods)]
     return markdown_table(header, rows)
