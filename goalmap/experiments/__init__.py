@@ -40,7 +40,7 @@ def run_experiment(name: str, profile: str = "quick", *, tasks=None, methods=Non
 __all__ = [
     "EXPERIMENTS", "ActionSwapConfig", "DataEfficiencyConfig", "InstructionSwapConfig", "NoiseAblationConfig",
     "Run", "execute", "experiment_config", "load_results", "mean_curve", "methods_of", "plan_runs",
-    "load_results_file", "results_for", "run_experiment", "run_sweep", "steps_to_threshold", "threshold_markdown", "threshold_table", "thresholds", "validate_result",
+    "full_results", "load_results_file", "results_for", "run_experiment", "run_sweep", "steps_to_threshold", "threshold_markdown", "threshold_table", "thresholds", "validate_result",
 ]
 
 
@@ -55,6 +55,17 @@ def library_hash() -> str:
         h.update(str(p.relative_to(root)).encode())
         h.update(p.read_bytes())
     return h.hexdigest()[:12]
+
+
+def full_results(name: str, *, results_dir=None):
+    """The committed full-profile results of experiment ``name``, or ``None`` unless every run is there."""
+    from pathlib import Path
+
+    results_dir = Path(results_dir) if results_dir is not None else PROJECT_ROOT / "results"
+    runs = plan_runs(name, "full")
+    if all(r.path(results_dir).exists() for r in runs):
+        return [load_results_file(r.path(results_dir)) for r in runs]
+    return None
 
 
 def results_for(name: str, *, profile: str | None = None, results_dir=None, scratch_dir=None,
@@ -75,9 +86,9 @@ def results_for(name: str, *, profile: str | None = None, results_dir=None, scra
     results_dir = Path(results_dir) if results_dir is not None else PROJECT_ROOT / "results"
     scratch_dir = Path(scratch_dir) if scratch_dir is not None else PROJECT_ROOT / "_build" / "results"
     if profile == "full":
-        runs = plan_runs(name, "full")
-        if all(r.path(results_dir).exists() for r in runs):
-            return [load_results_file(r.path(results_dir)) for r in runs], f"full profile, results/{name}"
+        full = full_results(name, results_dir=results_dir)
+        if full is not None:
+            return full, f"full profile, results/{name}"
     scratch = Path(scratch_dir) / library_hash()
     runs = plan_runs(name, "quick")
     run_sweep(runs, execute, results_dir=scratch, jobs=jobs, progress=progress)
