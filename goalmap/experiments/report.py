@@ -141,7 +141,7 @@ def _key(curve, threshold):
 
 def _fmt_steps(curve, threshold, unit="") -> str:
     s = steps_to_threshold(curve, threshold)
-    return f"{s:,}{unit}" if s is not None else f"not reached in {int(curve['x'][-1]):,}{unit} " \
+    return f"{s:,}{unit}" if s is not None else f"not reached in {int(round(curve['x'][-1])):,}{unit} " \
         f"(final {curve['mean'][-1]:.3f})"
 
 
@@ -178,7 +178,7 @@ def _claim2_checks(curves) -> list:
         reached = steps_to_threshold(ppo, thr[task])
         out.append(Check(task, reached is None or reached > 50_000, part="a", evidence=(
             f"PPO reaches the threshold at {reached:,} steps" if reached is not None else
-            f"PPO does not reach it within {int(ppo['x'][-1]):,} steps (final {ppo['mean'][-1]:.3f})")))
+            f"PPO does not reach it within {int(round(ppo['x'][-1])):,} steps (final {ppo['mean'][-1]:.3f})")))
         within = bc["x"] <= 10_000
         bc_best = float(bc["mean"][within].min()) if within.any() else math.inf
         ours10 = _at(ours, 10_000)
