@@ -159,9 +159,38 @@ def run_experiment(args, out=None) -> int:
     return 0
 
 
+def add_report_parser(sub) -> None:
+    """``goalmap report [--results DIR]``."""
+    p = sub.add_parser("report", help="the reproduction report of the full-profile results",
+                       description="Compute the steps to threshold of every experiment, task and method, and "
+                                   "the verdict of every claim of the paper, from the full-profile results in "
+                                   "RESULTS; print them and write RESULTS/summary.json.")
+    p.add_argument("--results", default="results", help="results folder (default: results)")
+
+
+def run_report(args, out=None) -> int:
+    """Print the verdicts and the steps-to-threshold tables; write ``summary.json``."""
+    out = sys.stdout if out is None else out
+    from pathlib import Path
+
+    from goalmap.experiments import EXPERIMENTS, report
+
+    if not Path(args.results).is_dir():
+        raise ValueError(f"--results {args.results!r} is not a folder")
+    rows = report.steps_data(args.results)
+    print(report.verdict_markdown(args.results), file=out)
+    for name in EXPERIMENTS:
+        print(f"\n{name}: steps to the threshold\n", file=out)
+        print(report.steps_markdown(args.results, name, rows), file=out)
+    path = report.write_summary(args.results)
+    print(f"\nwritten: {path}", file=out)
+    return 0
+
+
 COMMANDS = {
     "follow": (add_follow_parser, run_follow),
     "experiment": (add_experiment_parser, run_experiment),
+    "report": (add_report_parser, run_report),
 }
 
 

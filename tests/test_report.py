@@ -92,3 +92,39 @@ def test_steps_figure_marks_reached_and_not_reached(tmp_path):
     ours = next(line for ax in fig.axes for line in ax.get_lines() if line.get_gid() == "reached-ours")
     assert ours.get_xdata()[0] == 10_000
     assert (tmp_path / "fig" / "steps.png").exists() and (tmp_path / "fig" / "steps.svg").exists()
+
+
+def test_summary_file_round_trips_and_is_stable(tmp_path):
+    import json
+
+    _write(tmp_path, "data-efficiency", "masspoint-goal", {
+        "ours": [(x, y) for x, y in zip(GRID, (0.5, 0.05, 0.02))],
+        "ppo": [(x, y) for x, y in zip(GRID, (0.6, 0.4, 0.3))],
+        "bc": [(100, 0.3), (300, 0.05)],
+    })
+    path = report.write_summary(tmp_path)
+    first = path.read_bytes()
+    assert json.loads(first) == json.loads(json.dumps(report.summary(tmp_path)))
+    assert report.write_summary(tmp_path).read_bytes() == first  # same results, same file
+    row = next(r for r in json.loads(first)["steps_to_threshold"]
+               if (r["experiment"], r["task"], r["method"]) == ("data-efficiency", "masspoint-goal", "ours"))
+    assert row["steps"] == 10_000 and row["runs"] == 5
+
+
+def test_cli_report_prints_and_writes(tmp_path, capsys):
+    from goalmap.cli import main
+
+    assert main(["report", "--results", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "| (1) ours fits the task quicker" in out and "not yet measured" in out
+    assert (tmp_path / "summary.json").exists()
+    assert main(["report", "--results", str(tmp_path / "missing")]) == 2
+    assert "--results" in capsys.readouterr().err
+
+
+def test_committed_summary_matches_the_committed_results():
+    import json
+
+    path = PROJECT_ROOT / "results" / report.SUMMARY_FILE
+    assert json.loads(path.read_text()) == json.loads(json.dumps(report.summary(PROJECT_ROOT / "results"))), \
+        "results/summary.json is stale: run `goalmap report`"

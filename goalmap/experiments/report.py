@@ -349,3 +349,36 @@ def steps_markdown(results_dir, experiment: str, data: list | None = None) -> st
         rows.append(cells)
     header = ["task", *(f"{m} ({X_UNITS[experiment].get(m, 'environment steps')})" for m in methods)]
     return markdown_table(header, rows)
+
+
+# -- the summary file ---------------------------------------------------------------------
+
+SUMMARY_FILE = "summary.json"
+"""Name of the summary written next to the experiments' folders (``results/summary.json``)."""
+
+
+def summary(results_dir) -> dict:
+    """Steps to threshold and verdicts of the full results in ``results_dir``, as a JSON-ready dict.
+
+    It depends on the results files only (no time stamp), so writing it twice
+    from the same results gives the same file.
+    """
+    return {
+        "format": "goalmap.experiments.summary", "version": 1, "profile": "full",
+        "thresholds": thresholds(),
+        "steps_to_threshold": steps_data(results_dir),
+        "verdicts": [{"claim": v.number, "experiment": v.experiment, "text": v.claim, "rule": v.rule,
+                      "verdict": v.verdict, "missing_tasks": v.missing,
+                      "checks": [{"task": c.task, "part": c.part, "passed": bool(c.passed),
+                                  "evidence": c.evidence} for c in v.checks]}
+                     for v in verdicts(results_dir)],
+    }
+
+
+def write_summary(results_dir) -> Path:
+    """Write :func:`summary` to ``results_dir/summary.json`` (atomically); return its path."""
+    from goalmap.io import write_json_atomic
+
+    path = Path(results_dir) / SUMMARY_FILE
+    write_json_atomic(path, summary(results_dir))
+    return path
