@@ -194,11 +194,16 @@ def _rebounds(curve, last_x=100_000) -> tuple[bool, float, float]:
     return last > 1.1 * best, best, last
 
 
-def _speed_key(curve, curves, task, methods):
-    """Steps to threshold, then the score at the first budget where the curves of ``methods`` differ."""
+def _first_difference(curves, task, methods) -> int:
+    """Index of the first budget at which the mean curves of ``methods`` are not all equal."""
     means = np.array([curves[task, m]["mean"] for m in methods])
     differ = np.flatnonzero(np.ptp(means, axis=0) > 1e-12)
-    i = int(differ[0]) if differ.size else 0
+    return int(differ[0]) if differ.size else 0
+
+
+def _speed_key(curve, curves, task, methods):
+    """Steps to threshold, then the score at the first budget where the curves of ``methods`` differ."""
+    i = _first_difference(curves, task, methods)
     s = steps_to_threshold(curve, thresholds()[task])
     return (math.inf if s is None else s, float(curve["mean"][i]))
 
@@ -213,6 +218,10 @@ def _claim5_checks(curves) -> list:
         fastest = min(speed, key=speed.get)
         words = ", ".join(f"{m.removeprefix('ours-sigma')}: {_fmt_steps(curves[task, m], thr[task])}"
                           for m in methods)
+        if len({k[0] for k in speed.values()}) < len(methods):  # a tie in steps: say how it is broken
+            i = _first_difference(curves, task, methods)
+            words += f"; at {int(round(lo['x'][i])):,} steps, the first budget where they differ, " + ", ".join(
+                f"{m.removeprefix('ours-sigma')}: {curves[task, m]['mean'][i]:.3f}" for m in methods)
         out.append(Check(task, fastest == "ours-sigma0.5", part="a", evidence=f"steps to threshold {words}"))
         reb, best, last = _rebounds(hi)
         out.append(Check(task, reb, part="b", evidence=(
