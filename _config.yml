@@ -3,7 +3,7 @@ author: The goalmap authors
 copyright: "2026"
 logo: ""
 only_build_toc_files: true
-exclude_patterns: ["_build", ".venv", "**.ipynb", "**/.ipynb_checkpoints", "README.md", "results/**", "benchmarks/**", "tests/**"]
+exclude_patterns: ["_build", ".venv", ".pytest_cache", "**/.pytest_cache", "**.ipynb", "**/.ipynb_checkpoints", "README.md", "results/**", "benchmarks/**", "tests/**"]
 
 execute:
   execute_notebooks: force
