@@ -514,6 +514,19 @@ def method_label(method: str) -> str:
     return {"ours": "ours", "ppo": "PPO", "bc": "BC"}.get(method, method)
 
 
+def save_figure(fig, save_to=None):
+    """Write ``fig`` to ``save_to`` + ``.png`` and ``.svg`` (``save_to`` a path without suffix; ``None``:
+    nothing) and return it."""
+    if save_to is not None:
+        from pathlib import Path
+
+        save_to = Path(save_to)
+        save_to.parent.mkdir(parents=True, exist_ok=True)
+        for suffix in (".png", ".svg"):
+            fig.savefig(save_to.with_suffix(suffix), dpi=120)
+    return fig
+
+
 def draw_experiment_panel(ax, records, task_name: str, threshold: float, *, x: str = "steps"):
     """One panel: every method's curve on ``task_name`` (mean, 95% interval), and the threshold."""
     from goalmap.experiments.summary import group, mean_curve
@@ -564,14 +577,7 @@ def figure_experiment(records, experiment: str, thresholds: dict, *, save_to=Non
         fig.legend(list(handles.values()), list(labels.values()), loc="outside lower center",
                    ncols=len(handles), frameon=False)
     fig.suptitle(EXPERIMENT_TITLES.get(experiment, experiment) + "  (dashed: success threshold)")
-    if save_to is not None:
-        from pathlib import Path
-
-        save_to = Path(save_to)
-        save_to.parent.mkdir(parents=True, exist_ok=True)
-        for suffix in (".png", ".svg"):
-            fig.savefig(save_to.with_suffix(suffix), dpi=120)
-    return fig
+    return save_figure(fig, save_to)
 
 
 def figure_steps_to_threshold(rows, *, save_to=None):
@@ -620,14 +626,7 @@ def figure_steps_to_threshold(rows, *, save_to=None):
         ax.legend(handles=proxies, loc="center left", bbox_to_anchor=(1.0, 0.5), frameon=False, fontsize=8)
     fig.suptitle("Steps to the success threshold (open marker and arrow: not reached within the budget)",
                  fontsize=10)
-    if save_to is not None:
-        from pathlib import Path
-
-        save_to = Path(save_to)
-        save_to.parent.mkdir(parents=True, exist_ok=True)
-        for suffix in (".png", ".svg"):
-            fig.savefig(save_to.with_suffix(suffix), dpi=120)
-    return fig
+    return save_figure(fig, save_to)
 
 
 def figure_data_efficiency(records, thresholds, **kw):
