@@ -27,6 +27,8 @@ from typing import Callable
 
 import numpy as np
 
+from goalmap.boxes import as_bounds
+
 
 @dataclass(frozen=True)
 class CEMConfig:
@@ -100,10 +102,7 @@ class CEMResult:
 
 
 def _bounds(bounds, goal_dim=None):
-    try:
-        low, high = (np.asarray(b, dtype=np.float64) for b in bounds)
-    except (TypeError, ValueError) as exc:
-        raise TypeError(f"bounds must be a pair (low, high) of arrays, got {bounds!r}") from exc
+    low, high = as_bounds(bounds)
     if low.ndim != 1 or low.shape != high.shape or (goal_dim is not None and low.shape != (goal_dim,)):
         raise ValueError(f"bounds must be two arrays of shape ({goal_dim or 'd'},), got {low.shape} and {high.shape}")
     if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high)) and np.all(high > low)):

@@ -35,6 +35,7 @@ import torch
 from torch import nn
 from tqdm import tqdm  # text bars: tqdm.auto warns in notebooks without ipywidgets
 
+from goalmap.boxes import as_bounds, to_unit
 from goalmap.encoders import torch_threads
 
 
@@ -117,8 +118,7 @@ class DistanceFunction:
     def __init__(self, net: DistanceNet, bounds, scale: float, config: DistanceConfig,
                  curve: dict | None = None):
         self.net = net.eval()
-        low, high = (np.asarray(b, dtype=np.float64) for b in bounds)
-        self.bounds = (low, high)
+        self.bounds = as_bounds(bounds)
         self.scale = float(scale)
         """Mean training target: the network's output is ``Dist_phi / scale``."""
         self.config = config
@@ -138,8 +138,7 @@ class DistanceFunction:
 
     def normalise_goals(self, goals: np.ndarray) -> np.ndarray:
         """Goals mapped from the goal bounds to ``[-1, 1]`` (the network's input)."""
-        low, high = self.bounds
-        return (goals - (low + high) / 2) / ((high - low) / 2)
+        return to_unit(goals, self.bounds)
 
     def check_codes(self, codes) -> np.ndarray:
         """``codes`` as a float64 ``(m, code_dim)`` array, or a clear error."""
@@ -297,7 +296,7 @@ def fit_distance(demo_codes, demo_embeddings, goals, goal_embeddings, bounds, *,
         raise ValueError("need at least one demonstration to train Dist_phi")
     if len(goals) < 2:
         raise ValueError(f"need at least 2 buffer entries to train Dist_phi (one held out), got {len(goals)}")
-    low, high = (np.asarray(b, dtype=np.float64) for b in bounds)
+    low, high = as_bounds(bounds)
     if low.shape != (goals.shape[1],) or high.shape != low.shape or not np.all(high > low):
         raise ValueError(f"bounds must be two arrays of shape ({goals.shape[1]},) with high > low")
 

@@ -33,6 +33,7 @@ from torch import nn
 from torch.nn.utils.rnn import pack_padded_sequence
 from tqdm import tqdm  # text bars: tqdm.auto warns in notebooks without ipywidgets
 
+from goalmap.boxes import as_bounds, from_unit, to_unit
 from goalmap.tasks import Trajectories
 
 
@@ -187,8 +188,7 @@ class TrajectoryEncoder:
     def __init__(self, model: Seq2SeqAutoencoder, bounds, config: AutoencoderConfig,
                  loss_curve: dict | None = None):
         self.model = model.eval()
-        low, high = (np.asarray(b, dtype=np.float64) for b in bounds)
-        self.bounds = (low, high)
+        self.bounds = as_bounds(bounds)
         self.config = config
         self.loss_curve = loss_curve or {"train": [], "holdout": []}
         """Per epoch: mean reconstruction MSE (normalised units) on the training and held-out trajectories."""
@@ -205,12 +205,10 @@ class TrajectoryEncoder:
 
     # -- normalisation -----------------------------------------------------------------
     def _to_net(self, obs: np.ndarray) -> torch.Tensor:
-        low, high = self.bounds
-        return torch.as_tensor(((obs - (low + high) / 2) / ((high - low) / 2)).astype(np.float32))
+        return torch.as_tensor(to_unit(obs, self.bounds).astype(np.float32))
 
     def _from_net(self, x: torch.Tensor) -> np.ndarray:
-        low, high = self.bounds
-        return x.numpy().astype(np.float64) * ((high - low) / 2) + (low + high) / 2
+        return from_unit(x.numpy().astype(np.float64), self.bounds)
 
     def _check(self, trajectories) -> Trajectories:
         tr = _check_trajectories(trajectories)
@@ -255,7 +253,7 @@ class TrajectoryEncoder:
         tr = _check_trajectories(trajectories)
         if len(tr) < 2:
             raise ValueError(f"trajectories must hold at least 2 trajectories to train f_traj, got {len(tr)}")
-        low, high = (np.asarray(b, dtype=np.float64) for b in bounds)
+        low, high = as_bounds(bounds)
         if low.shape != (tr.obs.shape[2],) or high.shape != low.shape:
             raise ValueError(f"bounds must be two arrays of shape ({tr.obs.shape[2]},)")
         rng = np.random.default_rng(seed)

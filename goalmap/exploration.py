@@ -47,6 +47,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 from tqdm import tqdm  # text bars: tqdm.auto warns in notebooks without ipywidgets
 
+from goalmap.boxes import as_bounds
 from goalmap.buffer import Buffer
 from goalmap.profiles import PROFILES, get_profile
 
@@ -202,10 +203,7 @@ def _position_half(goals, bounds):
     goals = np.asarray(goals, dtype=np.float64)
     if goals.ndim != 2 or goals.shape[1] < 2:
         raise ValueError(f"goals must have shape (n, d) with d >= 2, got {goals.shape}")
-    try:
-        low, high = (np.asarray(b, dtype=np.float64) for b in bounds)
-    except (TypeError, ValueError) as exc:
-        raise TypeError(f"bounds must be a pair (low, high) of arrays, got {bounds!r}") from exc
+    low, high = as_bounds(bounds)
     if low.shape != (goals.shape[1],) or high.shape != low.shape or not np.all(low < high):
         raise ValueError(f"bounds must be (low, high) of shape ({goals.shape[1]},) with low < high")
     return goals[:, -2:], low[-2:], high[-2:]
