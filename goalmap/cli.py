@@ -177,12 +177,12 @@ def run_report(args, out=None) -> int:
 
     if not Path(args.results).is_dir():
         raise ValueError(f"--results {args.results!r} is not a folder")
-    rows = report.steps_data(args.results)
-    print(report.verdict_markdown(args.results), file=out)
+    rows, found = report.steps_data(args.results), report.verdicts(args.results)
+    print(report.verdict_markdown(args.results, found), file=out)
     for name in EXPERIMENTS:
         print(f"\n{name}: steps to the threshold\n", file=out)
         print(report.steps_markdown(args.results, name, rows), file=out)
-    path = report.write_summary(args.results)
+    path = report.write_summary(args.results, found, rows)
     print(f"\nwritten: {path}", file=out)
     return 0
 

@@ -258,12 +258,15 @@ def verdicts(results_dir) -> list[Verdict]:
 
 # -- Markdown -----------------------------------------------------------------------------
 
-def verdict_markdown(results_dir) -> str:
-    """The reproduction table: one row per claim, with its verdict and the checks' numbers."""
+def verdict_markdown(results_dir, verdicts_: list | None = None) -> str:
+    """The reproduction table: one row per claim, with its verdict and the checks' numbers.
+
+    ``verdicts_``: :func:`verdicts` of ``results_dir`` if already computed (else computed here).
+    """
     from goalmap.plots import markdown_table
 
     rows = []
-    for v in verdicts(results_dir):
+    for v in verdicts_ or verdicts(results_dir):
         passed = sum(c.passed for c in v.checks)
         detail = f"{passed} of {len(v.checks)} checks pass" if v.checks else "no complete results"
         if v.missing:
@@ -272,11 +275,11 @@ def verdict_markdown(results_dir) -> str:
     return markdown_table(["claim of the paper", "experiment", "measured", "verdict"], rows)
 
 
-def checks_markdown(results_dir, number: int) -> str:
-    """The checks of claim ``number``, one row each, with their numbers."""
+def checks_markdown(results_dir, number: int, verdicts_: list | None = None) -> str:
+    """The checks of claim ``number``, one row each, with their numbers (``verdicts_`` as above)."""
     from goalmap.plots import markdown_table
 
-    v = next(v for v in verdicts(results_dir) if v.number == number)
+    v = next(v for v in verdicts_ or verdicts(results_dir) if v.number == number)
     if not v.checks:
         return "*No complete full-profile results for this claim yet.*"
     rows = [[c.task, c.part, "yes" if c.passed else "no", c.evidence] for c in v.checks]
@@ -366,7 +369,7 @@ SUMMARY_FILE = "summary.json"
 """Name of the summary written next to the experiments' folders (``results/summary.json``)."""
 
 
-def summary(results_dir) -> dict:
+def summary(results_dir, verdicts_: list | None = None, steps: list | None = None) -> dict:
     """Steps to threshold and verdicts of the full results in ``results_dir``, as a JSON-ready dict.
 
     It depends on the results files only (no time stamp), so writing it twice
@@ -375,19 +378,19 @@ def summary(results_dir) -> dict:
     return {
         "format": "goalmap.experiments.summary", "version": 1, "profile": "full",
         "thresholds": thresholds(),
-        "steps_to_threshold": steps_data(results_dir),
+        "steps_to_threshold": steps if steps is not None else steps_data(results_dir),
         "verdicts": [{"claim": v.number, "experiment": v.experiment, "text": v.claim, "rule": v.rule,
                       "verdict": v.verdict, "missing_tasks": v.missing,
                       "checks": [{"task": c.task, "part": c.part, "passed": bool(c.passed),
                                   "evidence": c.evidence} for c in v.checks]}
-                     for v in verdicts(results_dir)],
+                     for v in (verdicts_ or verdicts(results_dir))],
     }
 
 
-def write_summary(results_dir) -> Path:
+def write_summary(results_dir, verdicts_: list | None = None, steps: list | None = None) -> Path:
     """Write :func:`summary` to ``results_dir/summary.json`` (atomically); return its path."""
     from goalmap.io import write_json_atomic
 
     path = Path(results_dir) / SUMMARY_FILE
-    write_json_atomic(path, summary(results_dir))
+    write_json_atomic(path, summary(results_dir, verdicts_, steps))
     return path
