@@ -8,6 +8,8 @@ import re
 import sys
 from pathlib import Path
 
+from goalmap.experiments import experiment_names, get_experiment
+
 HTML = Path("_build/html")
 PAGES = {  # page -> the least number of images it must show
     "notebooks/01_environments.html": 3,
@@ -15,10 +17,7 @@ PAGES = {  # page -> the least number of images it must show
     "notebooks/03_encoders_and_distance.html": 1,
     "notebooks/04_following_instructions.html": 1,
     "notebooks/05_baselines.html": 1,
-    "notebooks/06_data_efficiency.html": 1,
-    "notebooks/07_instruction_swap.html": 1,
-    "notebooks/08_action_swap.html": 1,
-    "notebooks/09_noise_ablation.html": 1,
+    **{f"{get_experiment(name).chapter}.html": 1 for name in experiment_names()},  # one figure each
     "book/reproduction.html": 1,
 }
 

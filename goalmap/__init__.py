@@ -4,19 +4,34 @@ A reference implementation of "A self-supervised method for mapping human
 instructions to robot policies": instruction -> goal (a learned distance
 function and the cross-entropy method) -> policy (a buffer of goal-policy
 pairs filled by a Goal Exploration Process).
+
+Extension points, each a record or a class registered in one place:
+environments (:func:`goalmap.envs.register_environment`), trajectory
+encoders (:func:`goalmap.encoders.register_encoder`) and experiments
+(:func:`goalmap.experiments.register_experiment`).
 """
 
-from goalmap import envs  # noqa: F401  (registers the Gymnasium ids)
+from goalmap import envs  # noqa: F401  (registers the environments and their Gymnasium ids)
 from goalmap.buffer import Buffer
+from goalmap.encoders import register_encoder
+from goalmap.envs import Environment, register_environment
 from goalmap.exploration import GEPConfig, explore, random_search
 from goalmap.follower import FollowerConfig, InstructionFollower
 from goalmap.policies import MLPPolicy
 from goalmap.profiles import Profile, get_profile
-from goalmap.tasks import TASK_NAMES, Demos, Task, Trajectories, make_task
+from goalmap.tasks import Task, make_task
+from goalmap.trajectories import Demos, Trajectories
 
-__version__ = "0.1.0"
+from goalmap.version import __version__  # noqa: E402
 
 __all__ = [
-    "Buffer", "FollowerConfig", "InstructionFollower", "GEPConfig", "explore", "random_search", "MLPPolicy", "Profile", "get_profile", "TASK_NAMES", "Demos", "Task", "Trajectories",
-    "make_task", "__version__",
+    "Buffer", "Demos", "Environment", "FollowerConfig", "GEPConfig", "InstructionFollower", "MLPPolicy", "Profile",
+    "TASK_NAMES", "Task", "Trajectories", "explore", "get_profile", "make_task", "random_search",
+    "register_encoder", "register_environment", "__version__",
 ]
+
+
+def __getattr__(name):
+    if name == "TASK_NAMES":  # every registered task, at the time of asking
+        return envs.task_names()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -33,7 +33,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from goalmap.io import atomic_writer
-from goalmap.tasks import Trajectories
+from goalmap.trajectories import Trajectories
 
 FORMAT_NAME = "goalmap.Buffer"
 FORMAT_VERSION = 1

@@ -19,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from goalmap.tasks import TASK_NAMES
+from goalmap.envs import task_names
+from goalmap.tables import text_table
 
 
 def _positive_int(text: str) -> int:
@@ -46,7 +47,7 @@ def add_follow_parser(sub) -> None:
     p = sub.add_parser("follow", help="explore, fit the follower, follow every instruction",
                        description="Explore TASK with the Goal Exploration Process, fit the instruction "
                                    "follower on demonstrations, follow every instruction and report the scores.")
-    p.add_argument("task", choices=TASK_NAMES, metavar="TASK", help=f"one of {', '.join(TASK_NAMES)}")
+    p.add_argument("task", choices=task_names(), metavar="TASK", help=f"one of {', '.join(task_names())}")
     p.add_argument("--budget-steps", type=_positive_int, required=True,
                    help="environment steps of the exploration (GEP)")
     p.add_argument("--demos", type=_positive_int, required=True, help="demonstrations per instruction")
@@ -73,7 +74,8 @@ def run_follow(args, out=None) -> int:
 
     from goalmap import plots
     from goalmap.exploration import explore
-    from goalmap.follower import InstructionFollower, write_bytes_atomic
+    from goalmap.follower import InstructionFollower
+    from goalmap.io import write_bytes_atomic
     from goalmap.tasks import make_task
 
     task = make_task(args.task, targets=args.targets, waypoints=args.waypoints)
@@ -94,7 +96,7 @@ def run_follow(args, out=None) -> int:
         _, tgt = task.instruction_points([k])
         rows.append([task.meanings[k], f"({tgt[0, 0]:+.3f}, {tgt[0, 1]:+.3f})", f"{scores[k]:.4f}",
                      "yes" if success[k] else "no"])
-    print(_text_table(["instruction", "target", "score", "success"], rows), file=out)
+    print(text_table(["instruction", "target", "score", "success"], rows), file=out)
     print(f"mean score {scores.mean():.4f}, success {success.mean():.0%} "
           f"(threshold {task.success_threshold})", file=out)
 
@@ -118,26 +120,16 @@ def run_follow(args, out=None) -> int:
     return 0
 
 
-def _text_table(header, rows) -> str:
-    """A plain-text table with aligned columns."""
-    widths = [max(len(str(c)) for c in col) for col in zip(header, *rows)]
-
-    def line(cells):
-        return "  ".join(str(c).ljust(w) for c, w in zip(cells, widths)).rstrip()
-
-    return "\n".join([line(header), line(["-" * w for w in widths])] + [line(r) for r in rows])
-
-
 #: Subcommands: name -> (add its parser, run it). Further subcommands register here.
 def add_experiment_parser(sub) -> None:
     """``goalmap experiment NAME --profile quick|full [--task T ...] [--method M ...] [--seeds ...]``."""
-    from goalmap.experiments import EXPERIMENTS
+    from goalmap.experiments import experiment_names
 
     p = sub.add_parser("experiment", help="run (or resume) a sweep of one of the paper's experiments",
                        description="Run every (task, method, seed) of an experiment in independent processes; "
                                    "each finished run is written to RESULTS/<experiment>/<run-id>.json and "
                                    "skipped by a rerun.")
-    p.add_argument("name", choices=EXPERIMENTS, help="the experiment")
+    p.add_argument("name", choices=experiment_names(), help="the experiment")
     p.add_argument("--profile", choices=("quick", "full"), default="quick", help="budgets (default: quick)")
     p.add_argument("--task", nargs="+", dest="tasks", default=None, help="tasks (default: all four)")
     p.add_argument("--method", nargs="+", dest="methods", default=None, help="methods (default: all)")
@@ -150,8 +142,7 @@ def add_experiment_parser(sub) -> None:
 def run_experiment(args, out=None) -> int:
     """Run the sweep, then print its steps-to-threshold table."""
     out = sys.stdout if out is None else out  # looked up at call time (stdout may be swapped)
-    from goalmap.experiments import load_results_file, plan_runs, run_sweep, threshold_markdown
-    from goalmap.experiments.definitions import execute
+    from goalmap.experiments import execute, load_results_file, plan_runs, run_sweep, threshold_markdown
 
     runs = plan_runs(args.name, args.profile, tasks=args.tasks, methods=args.methods, seeds=args.seeds)
     paths = run_sweep(runs, execute, results_dir=args.results, jobs=args.jobs, progress=not args.quiet)
@@ -173,13 +164,13 @@ def run_report(args, out=None) -> int:
     out = sys.stdout if out is None else out
     from pathlib import Path
 
-    from goalmap.experiments import EXPERIMENTS, report
+    from goalmap.experiments import experiment_names, report
 
     if not Path(args.results).is_dir():
         raise ValueError(f"--results {args.results!r} is not a folder")
     rows, found = report.steps_data(args.results), report.verdicts(args.results)
     print(report.verdict_markdown(args.results, found), file=out)
-    for name in EXPERIMENTS:
+    for name in experiment_names():
         print(f"\n{name}: steps to the threshold\n", file=out)
         print(report.steps_markdown(args.results, name, rows), file=out)
     path = report.write_summary(args.results, found, rows)

@@ -36,7 +36,7 @@ from torch import nn
 from tqdm import tqdm  # text bars: tqdm.auto warns in notebooks without ipywidgets
 
 from goalmap.boxes import as_bounds, to_unit
-from goalmap.encoders import torch_threads
+from goalmap.threads import torch_threads
 
 
 @dataclass(frozen=True)

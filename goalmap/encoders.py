@@ -4,12 +4,19 @@ The distance function is trained to regress ``||f(tau_c) - f(tau_g)||``
 (paper Eq. 2), so ``f`` decides what "close to the instruction" means
 (paper section 3.2.1):
 
-- :class:`GoalEncoder`, ``f_goal(tau) = o_T``, for the goal task;
-- :class:`TrajectoryEncoder`, ``f_traj``, for the trajectory task: the latent
-  code of a GRU sequence-to-sequence autoencoder (Sutskever et al. 2014,
-  Cho et al. 2014) trained on the buffer's trajectories.
+- :class:`GoalEncoder` (``"final-observation"``), ``f_goal(tau) = o_T``, the
+  goal task's default;
+- :class:`TrajectoryEncoder` (``"gru-autoencoder"``), ``f_traj``, the
+  trajectory task's default: the latent code of a GRU sequence-to-sequence
+  autoencoder (Sutskever et al. 2014, Cho et al. 2014) trained on the
+  buffer's trajectories.
 
-Both have the same surface: ``encode(trajectories) -> (n, latent_dim)``.
+An encoder is one class behind a small protocol (:class:`Encoder`): a
+``name``, a ``Config`` dataclass (or ``None``), ``fit``, ``encode``,
+``state`` and ``from_state``. Classes are found through a registry keyed by
+that name (:func:`register_encoder`, :func:`get_encoder`), which is also the
+name stored in a saved follower: add an encoder by writing its class and
+registering it, then name it in ``FollowerConfig(encoder=...)``.
 
 The paper defers the autoencoder's details to a supplement that was not
 published, so its architecture and training settings are ours and live in
@@ -24,8 +31,8 @@ where and when the trajectory ended).
 from __future__ import annotations
 
 import copy
-import contextlib
 from dataclasses import asdict, dataclass
+from typing import ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 import torch
@@ -34,25 +41,72 @@ from torch.nn.utils.rnn import pack_padded_sequence
 from tqdm import tqdm  # text bars: tqdm.auto warns in notebooks without ipywidgets
 
 from goalmap.boxes import as_bounds, from_unit, to_unit
-from goalmap.tasks import Trajectories
+from goalmap.threads import torch_threads
+from goalmap.trajectories import Trajectories
+
+__all__ = ["ENCODERS", "AutoencoderConfig", "Encoder", "GoalEncoder", "Seq2SeqAutoencoder", "TrajectoryEncoder",
+           "get_encoder", "register_encoder", "torch_threads", "unregister_encoder"]
 
 
-@contextlib.contextmanager
-def torch_threads(n: int | None):
-    """Run the block with ``n`` torch threads (``None``: leave as is).
+@runtime_checkable
+class Encoder(Protocol):
+    """What the follower needs of a trajectory encoder ``f``."""
 
-    Small recurrent networks train many times faster on one thread than on
-    several contended ones, so training defaults to one (ours).
-    """
-    if n is None:
-        yield
-        return
-    before = torch.get_num_threads()
-    torch.set_num_threads(n)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(before)
+    name: ClassVar[str]
+    """Registry key, also stored in saved followers."""
+    Config: ClassVar[type | None]
+    """The dataclass of its settings (``None``: it has none)."""
+
+    @property
+    def latent_dim(self) -> int:
+        """Size of ``h = f(tau)``."""
+
+    @classmethod
+    def fit(cls, trajectories, bounds, *, config=None, seed: int = 0, progress: bool = False) -> "Encoder":
+        """An encoder for trajectories like ``trajectories`` (the buffer's), observations in ``bounds``."""
+
+    def encode(self, trajectories) -> np.ndarray:
+        """``(n, latent_dim)`` float64 codes of ``trajectories``."""
+
+    def state(self) -> dict:
+        """A JSON-ready description, ``"name"`` included."""
+
+    def weights(self) -> dict | None:
+        """A torch state dict to save beside :meth:`state` (``None``: nothing learnt)."""
+
+    @classmethod
+    def from_state(cls, state: dict, weights: dict | None) -> "Encoder":
+        """The inverse of :meth:`state` and :meth:`weights`."""
+
+
+#: Encoder classes by name (:func:`register_encoder`).
+ENCODERS: dict[str, type] = {}
+
+
+def register_encoder(cls: type, *, replace: bool = False) -> type:
+    """Add an encoder class (see :class:`Encoder`) under ``cls.name``; returns it (a class decorator)."""
+    name = getattr(cls, "name", None)
+    if not isinstance(name, str) or not name:
+        raise TypeError(f"an encoder class needs a str attribute 'name', got {name!r}")
+    missing = [m for m in ("fit", "encode", "state", "weights", "from_state", "Config") if not hasattr(cls, m)]
+    if missing:
+        raise TypeError(f"encoder {name!r} lacks {missing} (see goalmap.encoders.Encoder)")
+    if name in ENCODERS and ENCODERS[name] is not cls and not replace:
+        raise ValueError(f"an encoder named {name!r} is already registered")
+    ENCODERS[name] = cls
+    return cls
+
+
+def unregister_encoder(name: str) -> type:
+    """Remove the encoder ``name`` from the registry; returns its class."""
+    return ENCODERS.pop(get_encoder(name).name)
+
+
+def get_encoder(name: str) -> type:
+    """The encoder class registered as ``name``."""
+    if name not in ENCODERS:
+        raise ValueError(f"encoder must be one of {tuple(ENCODERS)}, got {name!r}")
+    return ENCODERS[name]
 
 
 def _lengths(lengths) -> torch.Tensor:
@@ -76,13 +130,22 @@ def _check_trajectories(trajectories, name="trajectories") -> Trajectories:
     return Trajectories(obs, lengths)
 
 
+@register_encoder
 class GoalEncoder:
     """``f_goal(tau) = o_T``: the final observation (the goal task's encoder)."""
 
-    kind = "goal"
+    name = "final-observation"
+    Config = None
 
     def __init__(self, obs_dim: int = 2):
         self.obs_dim = int(obs_dim)
+
+    @classmethod
+    def fit(cls, trajectories, bounds=None, *, config=None, seed: int = 0, progress: bool = False) -> "GoalEncoder":
+        """Nothing to learn: the encoder of ``trajectories``' observations."""
+        if config is not None:
+            raise ValueError(f"encoder {cls.name!r} has no settings, got config={config!r}")
+        return cls(_check_trajectories(trajectories).obs.shape[2])
 
     @property
     def latent_dim(self) -> int:
@@ -98,7 +161,16 @@ class GoalEncoder:
 
     def state(self) -> dict:
         """JSON-ready description (there is nothing to learn)."""
-        return {"kind": self.kind, "obs_dim": self.obs_dim}
+        return {"name": self.name, "obs_dim": self.obs_dim}
+
+    def weights(self) -> None:
+        """Nothing learnt, nothing to save."""
+        return None
+
+    @classmethod
+    def from_state(cls, state: dict, weights=None) -> "GoalEncoder":
+        """The inverse of :meth:`state`."""
+        return cls(int(state["obs_dim"]))
 
 
 @dataclass(frozen=True)
@@ -176,6 +248,7 @@ class Seq2SeqAutoencoder(nn.Module):
         return self.decode(self.encode(x, lengths))
 
 
+@register_encoder
 class TrajectoryEncoder:
     """``f_traj``: the latent code of a GRU seq2seq autoencoder of trajectories.
 
@@ -183,7 +256,8 @@ class TrajectoryEncoder:
     with ``bounds`` (the arena) before they reach the network.
     """
 
-    kind = "traj"
+    name = "gru-autoencoder"
+    Config = AutoencoderConfig
 
     def __init__(self, model: Seq2SeqAutoencoder, bounds, config: AutoencoderConfig,
                  loss_curve: dict | None = None):
@@ -311,13 +385,19 @@ class TrajectoryEncoder:
     # -- saving ------------------------------------------------------------------------
     def state(self) -> dict:
         """JSON-ready description: config, bounds, horizon and loss curve (weights: :attr:`model`)."""
-        return {"kind": self.kind, "config": self.config.to_dict(), "horizon": self.horizon,
+        return {"name": self.name, "config": self.config.to_dict(), "horizon": self.horizon,
                 "obs_dim": self.model.obs_dim, "bounds": [b.tolist() for b in self.bounds],
                 "loss_curve": self.loss_curve}
+
+    def weights(self) -> dict:
+        """The autoencoder's state dict."""
+        return self.model.state_dict()
 
     @classmethod
     def from_state(cls, state: dict, state_dict: dict) -> "TrajectoryEncoder":
         """Rebuild an encoder from :meth:`state` and the model's ``state_dict``."""
+        if state_dict is None:
+            raise ValueError(f"encoder {cls.name!r} needs its saved weights")
         config = AutoencoderConfig(**state["config"])
         model = Seq2SeqAutoencoder(int(state["obs_dim"]), int(state["horizon"]), config.latent_dim, config.hidden)
         model.load_state_dict(state_dict)

@@ -40,7 +40,6 @@ mean distance of each goal to its 3 nearest neighbours.
 from __future__ import annotations
 
 import copy
-import math
 from dataclasses import asdict, dataclass, replace
 
 import numpy as np
@@ -49,17 +48,10 @@ from tqdm import tqdm  # text bars: tqdm.auto warns in notebooks without ipywidg
 
 from goalmap.boxes import as_bounds
 from goalmap.buffer import Buffer
-from goalmap.profiles import PROFILES, get_profile
+from goalmap.checks import check_bool, check_number
+from goalmap.checks import check_int as _check_int
 
 METHODS = ("gep", "random")
-
-
-def _check_int(value, name: str, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise TypeError(f"{name} must be an int, got {value!r}")
-    if value < low:
-        raise ValueError(f"{name} must be >= {low}, got {value}")
-    return int(value)
 
 
 @dataclass(frozen=True)
@@ -87,15 +79,12 @@ class GEPConfig:
         _check_int(self.batch_size, "batch_size", 1)
         _check_int(self.k, "k", 1)
         for name in ("noise", "param_low", "param_high"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not math.isfinite(v):
-                raise TypeError(f"{name} must be a finite number, got {v!r}")
+            check_number(getattr(self, name), name)
         if self.noise < 0:
             raise ValueError(f"noise must be >= 0, got {self.noise}")
         if not self.param_low < self.param_high:
             raise ValueError(f"param_low must be below param_high, got {self.param_low} and {self.param_high}")
-        if not isinstance(self.clip, bool):
-            raise TypeError(f"clip must be a bool, got {self.clip!r}")
+        check_bool(self.clip, "clip")
 
 
 def _fit_prefix(lengths: np.ndarray, remaining: int) -> int:
@@ -191,8 +180,7 @@ def with_phase(task, phase: bool = True):
     For the phase-input measurement of chapter 2: the copy shares everything
     with ``task`` but its ``policy`` (and so ``param_dim``).
     """
-    if not isinstance(phase, bool):
-        raise TypeError(f"phase must be a bool, got {phase!r}")
+    check_bool(phase, "phase")
     new = copy.copy(task)
     new.policy = replace(task.policy, phase=phase)
     return new
@@ -281,39 +269,3 @@ def exploration_curves(task, budget_steps: int, at_steps, *, seeds, method: str 
         rows.append(exploration_curve(buf, task.goal_bounds, at_steps))
     out = {key: np.stack([r[key] for r in rows]) for key in ("coverage", "diversity", "entries")}
     return {"steps": rows[0]["steps"], "seeds": np.asarray(seeds), **out}
-
-
-# -- budgets of chapter 2 -----------------------------------------------------------------
-@dataclass(frozen=True)
-class ExplorationBudgets:
-    """Budgets of chapter 2 for one profile (ours); the drawn runs use ``Profile.explore_steps``."""
-
-    name: str
-    """The profile: ``"quick"`` or ``"full"``."""
-    curve_steps: dict
-    """Budget (environment steps) per arena of the curves: GEP vs random, the noise, the phase input."""
-    seeds: tuple
-    """Seeds of every curve (a mean and a 95% interval over them)."""
-    curve_points: int = 12
-    """Step counts per curve, log-spaced from ``first_step`` to the budget (10,000 always among them)."""
-    first_step: int = 1_000
-    """First step count of the curves."""
-
-    def at_steps(self, arena: str) -> np.ndarray:
-        """The step counts of the curves of ``arena`` (derived)."""
-        budget = self.curve_steps[arena]
-        grid = np.geomspace(self.first_step, budget, self.curve_points).round().astype(np.int64)
-        return np.unique(np.concatenate([grid, [10_000] if 10_000 <= budget else []]).astype(np.int64))
-
-
-EXPLORATION_BUDGETS = {
-    "quick": ExplorationBudgets(name="quick", curve_steps={"masspoint": 20_000, "reacher": 10_000},
-                                seeds=PROFILES["quick"].seeds, curve_points=8),
-    "full": ExplorationBudgets(name="full", curve_steps={"masspoint": 100_000, "reacher": 50_000},
-                               seeds=PROFILES["full"].seeds),
-}
-
-
-def get_exploration_budgets(name: str | None = None) -> ExplorationBudgets:
-    """The chapter-2 budgets of the profile ``name``, or of the one ``GOALMAP_PROFILE`` selects."""
-    return EXPLORATION_BUDGETS[get_profile(name).name]

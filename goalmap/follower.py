@@ -2,8 +2,9 @@
 
 :class:`InstructionFollower` puts the two modules of the paper together:
 
-1. **Instruction-goal mapping.** A trajectory encoder ``f`` (``f_goal`` for
-   the goal task, ``f_traj`` for the trajectory task, :mod:`goalmap.encoders`)
+1. **Instruction-goal mapping.** A trajectory encoder ``f``, named by the
+   config (default: the task's, ``f_goal`` for the goal task and ``f_traj``
+   for the trajectory task; :mod:`goalmap.encoders`)
    and the distance function ``Dist_phi(c, g)`` trained by Algorithm 1 on
    pairs (demonstration of ``c``, buffer trajectory that reached ``g``)
    (:mod:`goalmap.distance`).
@@ -20,8 +21,8 @@ demonstrations' ``obs``, ``lengths`` and ``instruction_indices``, never their
 works; the code size is fixed at :meth:`fit` and checked afterwards.
 
 Files (:meth:`save`): a directory holding ``follower.json`` (format, version,
-settings, sizes, curves), ``distance.pt`` and, for the trajectory task,
-``encoder.pt`` (``torch.save`` state dicts, read back with
+settings, sizes, curves), ``distance.pt`` and, for an encoder that learns
+(``f_traj``), ``encoder.pt`` (``torch.save`` state dicts, read back with
 ``weights_only=True``), and ``buffer.npz`` (:meth:`goalmap.buffer.Buffer.save`).
 Each file is written to a temporary file and moved into place;
 ``follower.json`` is written last, so a directory without it is an
@@ -35,7 +36,7 @@ import json
 import pickle
 import zipfile
 import zlib
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, is_dataclass
 from pathlib import Path
 
 import numpy as np
@@ -44,14 +45,18 @@ import torch
 from goalmap import gsp
 from goalmap.buffer import Buffer
 from goalmap.cem import CEMConfig, CEMResult, cem
+from goalmap.checks import check_bool, check_choice, check_instance, check_seed
 from goalmap.distance import DistanceConfig, DistanceFunction, GoalIndex, fit_distance
-from goalmap.encoders import AutoencoderConfig, GoalEncoder, TrajectoryEncoder
+from goalmap.encoders import Encoder, get_encoder
 from goalmap.io import atomic_writer, write_bytes_atomic
-from goalmap.tasks import Trajectories
+from goalmap.trajectories import Trajectories
 
 FORMAT_NAME = "goalmap.InstructionFollower"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+"""Version 2 names the encoder in the saved state; version 1 files (``"kind"``) are still read."""
 SEARCHES = ("cem", "enumerate")
+#: Encoder names of version-1 files, by their ``"kind"``.
+_V1_ENCODERS = {"goal": "final-observation", "traj": "gru-autoencoder"}
 
 
 @dataclass(frozen=True)
@@ -60,8 +65,12 @@ class FollowerConfig:
 
     search: str = "cem"
     """Goal search: ``"cem"`` (Algorithm 2, then the nearest buffer goal) or ``"enumerate"`` (over the buffer)."""
-    autoencoder: AutoencoderConfig = field(default_factory=AutoencoderConfig)
-    """``f_traj``'s architecture and training (trajectory task only)."""
+    encoder: str | None = None
+    """The trajectory encoder ``f`` by its registered name (:func:`goalmap.encoders.get_encoder`);
+    ``None``: the task's default (``task.encoder``: ``f_goal`` or ``f_traj``)."""
+    encoders: dict = field(default_factory=dict)
+    """Settings per encoder name: a dict of fields of that encoder's ``Config`` (or a ``Config``),
+    overriding its defaults, e.g. ``{"gru-autoencoder": {"epochs": 15}}``."""
     distance: DistanceConfig = field(default_factory=DistanceConfig)
     """``Dist_phi``'s architecture and training (Algorithm 1)."""
     cem: CEMConfig = field(default_factory=CEMConfig)
@@ -73,13 +82,21 @@ class FollowerConfig:
     """Buffer goals scored per call when every goal is scored (bounds memory on a large buffer)."""
 
     def __post_init__(self):
-        if self.search not in SEARCHES:
-            raise ValueError(f"search must be one of {SEARCHES}, got {self.search!r}")
-        for name, cls in (("autoencoder", AutoencoderConfig), ("distance", DistanceConfig), ("cem", CEMConfig)):
-            if not isinstance(getattr(self, name), cls):
-                raise TypeError(f"{name} must be a {cls.__name__}, got {type(getattr(self, name)).__name__}")
-        if not isinstance(self.enumerate_index, bool):
-            raise TypeError(f"enumerate_index must be a bool, got {self.enumerate_index!r}")
+        check_choice(self.search, "search", SEARCHES)
+        for name, cls in (("distance", DistanceConfig), ("cem", CEMConfig)):
+            check_instance(getattr(self, name), name, cls)
+        if self.encoder is not None and not isinstance(self.encoder, str):
+            raise TypeError(f"encoder must be an encoder's name or None, got {self.encoder!r}")
+        check_instance(self.encoders, "encoders", dict, "dict of encoder name -> settings")
+        settings = {}
+        for name, value in self.encoders.items():
+            if is_dataclass(value):
+                value = asdict(value)
+            if not isinstance(name, str) or not isinstance(value, dict):
+                raise TypeError(f"encoders must map encoder names to dicts of settings, got {name!r}: {value!r}")
+            settings[name] = {k: list(v) if isinstance(v, tuple) else v for k, v in value.items()}
+        object.__setattr__(self, "encoders", settings)
+        check_bool(self.enumerate_index, "enumerate_index")
         if isinstance(self.enumerate_chunk, bool) or not isinstance(self.enumerate_chunk, int) \
                 or self.enumerate_chunk < 1:
             raise ValueError(f"enumerate_chunk must be a positive int, got {self.enumerate_chunk!r}")
@@ -90,10 +107,28 @@ class FollowerConfig:
 
     @classmethod
     def from_dict(cls, d: dict) -> "FollowerConfig":
-        """The inverse of :meth:`to_dict`."""
+        """The inverse of :meth:`to_dict` (also reads version-1 files' ``autoencoder`` settings)."""
         d = dict(d)
-        return cls(autoencoder=AutoencoderConfig(**d.pop("autoencoder")),
-                   distance=DistanceConfig(**d.pop("distance")), cem=CEMConfig(**d.pop("cem")), **d)
+        if "autoencoder" in d:  # version 1
+            d["encoders"] = {"gru-autoencoder": d.pop("autoencoder")}
+        return cls(distance=DistanceConfig(**d.pop("distance")), cem=CEMConfig(**d.pop("cem")), **d)
+
+    def encoder_for(self, task) -> str:
+        """The encoder's name for ``task``: :attr:`encoder`, or the task's default."""
+        return self.encoder if self.encoder is not None else task.encoder
+
+    def encoder_config(self, name: str):
+        """The settings of encoder ``name``: its ``Config`` with :attr:`encoders` ``[name]`` applied."""
+        cls = get_encoder(name)
+        overrides = self.encoders.get(name, {})
+        if cls.Config is None:
+            if overrides:
+                raise ValueError(f"encoder {name!r} has no settings, got {overrides!r}")
+            return None
+        try:
+            return cls.Config(**overrides)
+        except TypeError as exc:
+            raise ValueError(f"encoders[{name!r}] holds settings {cls.Config.__name__} does not have: {exc}") from exc
 
 
 @dataclass
@@ -112,18 +147,6 @@ class Selection:
     """The CEM run (``search="cem"`` only)."""
 
 
-def _check_search(search):
-    if search not in SEARCHES:
-        raise ValueError(f"search must be one of {SEARCHES}, got {search!r}")
-    return search
-
-
-def _check_seed(seed, name="seed"):
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-        raise TypeError(f"{name} must be an int, got {seed!r}")
-    return int(seed)
-
-
 class InstructionFollower:
     """Maps instruction codes to controllers of a buffer through goals (see the module docstring).
 
@@ -138,7 +161,7 @@ class InstructionFollower:
             raise TypeError(f"config must be a FollowerConfig, got {type(config).__name__}")
         self.config = config
         self.progress = bool(progress)
-        self.encoder: GoalEncoder | TrajectoryEncoder | None = None
+        self.encoder: Encoder | None = None
         self.distance: DistanceFunction | None = None
         self.buffer: Buffer | None = None
         self._index = None  # (buffer, entries, distance, GoalIndex) of the last enumeration
@@ -228,21 +251,18 @@ class InstructionFollower:
 
     # -- training ----------------------------------------------------------------------
     def fit(self, task, buffer: Buffer, demos, *, seed: int = 0) -> "InstructionFollower":
-        """Train the encoder (trajectory task) and ``Dist_phi`` (Algorithm 1); keep ``buffer`` for GSP.
+        """Fit the encoder on the buffer's trajectories and train ``Dist_phi`` (Algorithm 1); keep ``buffer``.
 
         ``demos`` are demonstrations of ``task``'s instructions (at least one
         per instruction); only their observations are used. Returns ``self``.
         """
-        seed = _check_seed(seed)
+        seed = check_seed(seed)
         buffer = self._check_buffer(task, buffer)
         demo_tr, idx = self._demo_trajectories(task, demos)
-        if task.kind == "goal":
-            encoder = GoalEncoder(task.obs_dim)  # f_goal(tau) = o_T
-        else:
-            low, high = task.goal_bounds
-            encoder = TrajectoryEncoder.fit(buffer.trajectories(), (low[:2], high[:2]),
-                                            config=self.config.autoencoder, seed=seed, progress=self.progress)
-        self.encoder = encoder
+        name = self.config.encoder_for(task)  # f_goal(tau) = o_T, f_traj, or the one the config names
+        self.encoder = get_encoder(name).fit(buffer.trajectories(), task.obs_bounds,
+                                             config=self.config.encoder_config(name), seed=seed,
+                                             progress=self.progress)
         self.buffer = buffer
         self._fit_distance(task, demo_tr, idx, seed)
         return self
@@ -254,7 +274,7 @@ class InstructionFollower:
         self.distance = fit_distance(codes[idx], demo_h, self.buffer.goals, goal_h, task.goal_bounds,
                                      config=self.config.distance, seed=seed, progress=self.progress)
         self.info = {
-            "task_name": task.name, "kind": task.kind, "n_instructions": int(task.n_instructions),
+            "task_name": task.name, "kind": task.kind, "encoder": self.encoder.name, "n_instructions": int(task.n_instructions),
             "code_dim": int(task.code_dim), "goal_dim": int(task.goal_dim), "param_dim": int(task.param_dim),
             "goal_bounds": [np.asarray(b, dtype=np.float64).tolist() for b in task.goal_bounds],
             "n_demos": int(len(idx)), "seed": int(seed), "buffer_entries": int(len(self.buffer)),
@@ -268,7 +288,7 @@ class InstructionFollower:
         (experiment E2): new demonstrations, no new environment steps.
         """
         self._need_fit()
-        seed = _check_seed(seed)
+        seed = check_seed(seed)
         self._check_buffer(task, self.buffer)
         demo_tr, idx = self._demo_trajectories(task, demos)
         self._fit_distance(task, demo_tr, idx, seed)
@@ -309,7 +329,7 @@ class InstructionFollower:
         """
         self._need_fit()
         codes = self._check_codes(codes)
-        seed = _check_seed(seed)
+        seed = check_seed(seed)
         unique, inverse = np.unique(codes, axis=0, return_inverse=True)
         inverse = np.ravel(inverse)
         res = cem(self.distance.objective(unique), len(unique), self.distance.bounds, config=self.config.cem,
@@ -323,7 +343,7 @@ class InstructionFollower:
     def select(self, codes, *, search: str | None = None, seed: int = 0, record: bool = False) -> Selection:
         """Choose one buffer entry per code, by CEM then the nearest goal, or by enumeration."""
         self._need_fit()
-        search = _check_search(self.config.search if search is None else search)
+        search = check_choice(self.config.search if search is None else search, "search", SEARCHES)
         codes = self._check_codes(codes)
         if search == "cem":
             res = self.goals_for(codes, seed=seed, record=record)
@@ -386,8 +406,9 @@ class InstructionFollower:
             (path / stale).unlink(missing_ok=True)
         self.buffer.save(path / "buffer.npz")
         _torch_save_atomic(self.distance.net.state_dict(), path / "distance.pt")
-        if isinstance(self.encoder, TrajectoryEncoder):
-            _torch_save_atomic(self.encoder.model.state_dict(), path / "encoder.pt")
+        weights = self.encoder.weights()
+        if weights is not None:
+            _torch_save_atomic(weights, path / "encoder.pt")
         header = {
             "format": FORMAT_NAME, "version": FORMAT_VERSION, "config": self.config.to_dict(),
             "info": self.info, "distance": self.distance.state(),
@@ -416,22 +437,21 @@ class InstructionFollower:
             raise ValueError(f"{meta} is truncated or corrupted: {exc}") from exc
         if not isinstance(header, dict) or header.get("format") != FORMAT_NAME:
             raise ValueError(f"{meta} is not a saved InstructionFollower")
-        if header.get("version") != FORMAT_VERSION:
+        if header.get("version") not in (1, FORMAT_VERSION):
             raise ValueError(f"{meta} has format version {header.get('version')!r}; this goalmap reads "
-                             f"version {FORMAT_VERSION}")
+                             f"versions 1 to {FORMAT_VERSION}")
         try:
             config = FollowerConfig.from_dict(header["config"])
             follower = cls(config, progress=progress)
             follower.info = header["info"]
             follower.distance = DistanceFunction.from_state(header["distance"], _torch_load(path / "distance.pt"))
             enc = header["encoder"]
-            if enc["kind"] == "goal":
-                follower.encoder = GoalEncoder(enc["obs_dim"])
-            else:
-                follower.encoder = TrajectoryEncoder.from_state(enc, _torch_load(path / "encoder.pt"))
+            name = enc["name"] if "name" in enc else _V1_ENCODERS[enc["kind"]]
+            weights = _torch_load(path / "encoder.pt") if (path / "encoder.pt").is_file() else None
+            follower.encoder = get_encoder(name).from_state(enc, weights)
         except FileNotFoundError:
             raise
-        except (KeyError, TypeError, RuntimeError) as exc:
+        except (KeyError, TypeError, RuntimeError, ValueError) as exc:
             raise ValueError(f"{path} holds an inconsistent follower: {exc}") from exc
         follower.buffer = Buffer.load(path / "buffer.npz")
         info = follower.info
@@ -446,60 +466,6 @@ class InstructionFollower:
             return f"InstructionFollower(search={self.config.search!r}, not fitted)"
         return (f"InstructionFollower({self.info.get('task_name')!r}, codes={self.code_dim}-D, "
                 f"goals={self.goal_dim}-D, buffer={len(self.buffer)} entries, search={self.config.search!r})")
-
-
-def buffer_scores(task, buffer: Buffer) -> np.ndarray:
-    """``(n_instructions, len(buffer))``: the metric of every buffer entry for every instruction.
-
-    Its row minimum is the best any policy of the buffer can do for that
-    instruction, the ceiling of every goal search over this buffer.
-    """
-    tr = buffer.trajectories()
-    return np.stack([task.score(tr, np.full(len(tr), k)) for k in range(task.n_instructions)])
-
-
-def embedding_distances(follower: InstructionFollower, task, demos) -> np.ndarray:
-    """``(n_instructions, len(buffer))``: the median over each instruction's demos of Eq. (2).
-
-    ``||f(tau_c) - f(tau_g)||`` for every buffer entry: what ``Dist_phi(c, g)``
-    regresses, per instruction (the L1 loss of Eq. 3 fits the median).
-    """
-    demo_tr, idx = follower._demo_trajectories(task, demos)
-    hd = follower.encoder.encode(demo_tr)
-    hb = follower.encoder.encode(follower.buffer.trajectories())
-    out = np.empty((task.n_instructions, len(hb)))
-    for k in range(task.n_instructions):
-        out[k] = np.median(np.linalg.norm(hd[idx == k][:, None, :] - hb[None], axis=-1), axis=0)
-    return out
-
-
-@dataclass(frozen=True)
-class FollowBudgets:
-    """Budgets of chapters 3 and 4 for one profile (ours)."""
-
-    name: str
-    """The profile: ``"quick"`` or ``"full"``."""
-    explore_steps: dict
-    """GEP budget (environment steps) per task name."""
-    autoencoder_epochs: int
-    """Epochs of ``f_traj``'s training (at most; early stopping may end it sooner)."""
-
-
-FOLLOW_BUDGETS = {
-    "quick": FollowBudgets(name="quick", explore_steps={"masspoint-goal": 5_000, "reacher-goal": 5_000,
-                                                        "masspoint-traj": 5_000, "reacher-traj": 5_000},
-                           autoencoder_epochs=15),
-    "full": FollowBudgets(name="full", explore_steps={"masspoint-goal": 10_000, "reacher-goal": 20_000,
-                                                      "masspoint-traj": 50_000, "reacher-traj": 50_000},
-                          autoencoder_epochs=AutoencoderConfig().epochs),
-}
-
-
-def get_follow_budgets(name: str | None = None) -> FollowBudgets:
-    """The chapter 3-4 budgets of the profile ``name``, or of the one ``GOALMAP_PROFILE`` selects."""
-    from goalmap.profiles import get_profile
-
-    return FOLLOW_BUDGETS[get_profile(name).name]
 
 
 def _torch_save_atomic(state_dict: dict, path: Path) -> None:

@@ -4,12 +4,23 @@
 published book. The profile comes from the environment variable
 ``GOALMAP_PROFILE`` (default ``full``); notebooks read it from here and never
 hard-code a budget.
+
+A :class:`Profile` holds every budget of the chapters: the ones that do not
+depend on the arena are its fields; the ones that do (exploration steps,
+PPO steps) are in each environment's record (:class:`goalmap.envs.Budgets`)
+and read through :meth:`Profile.budgets`. An experiment's grids are in its
+own record (:mod:`goalmap.experiments`), one config per profile name, so
+that adding an experiment or an environment touches no file but its own.
 """
 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from goalmap.envs import Budgets, get_environment
 
 PROFILE_ENV = "GOALMAP_PROFILE"
 
@@ -24,20 +35,57 @@ class Profile:
     """Demonstrations per instruction drawn in the chapters."""
     random_controllers: int
     """Random controllers drawn in chapter 1."""
-    explore_steps: dict
-    """GEP budget (environment steps) per arena for the chapters' exploration runs."""
     seeds: tuple
-    """Seeds of the experiments' runs."""
+    """Seeds of the experiments' runs and of chapter 2's curves."""
+    encoders: dict = field(default_factory=dict)
+    """Settings of the follower's encoders (``FollowerConfig.encoders``): fewer epochs on ``quick``."""
+    curve_points: int = 12
+    """Chapter 2: step counts per exploration curve, log-spaced from ``first_step`` to the budget."""
+    first_step: int = 1_000
+    """Chapter 2: first step count of the curves."""
+    ppo_tasks: tuple = ("masspoint-goal", "reacher-goal")
+    """Chapter 5: tasks of the PPO learning curves (each arena's budget: :meth:`ppo_steps`)."""
+    bc_demos: tuple = (1, 2, 5, 10, 20)
+    """Chapter 5: demonstrations per instruction of the BC curves."""
+    bc_tasks: tuple = ()
+    """Chapter 5: tasks of the BC curves."""
+    baseline_seed: int = 0
+    """Chapter 5: seed of its runs (one run each: the chapter shows the method, E1 the statistics)."""
+
+    def budgets(self, task) -> Budgets:
+        """The arena budgets of ``task`` (a Task, or a task or arena name) on this profile."""
+        name = task if isinstance(task, str) else task.arena
+        return get_environment(name.split("-")[0]).budgets[self.name]
+
+    def explore_steps(self, task) -> int:
+        """GEP budget of the chapters' exploration runs of ``task`` (a Task or a task name)."""
+        kind = task.split("-")[1] if isinstance(task, str) else task.kind
+        return self.budgets(task).explore_steps[kind]
+
+    def curve_steps(self, task) -> int:
+        """Chapter 2: GEP budget of the exploration curves of ``task``'s arena."""
+        return self.budgets(task).curve_steps
+
+    def ppo_steps(self, task) -> int:
+        """Chapter 5: PPO's training budget on ``task``'s arena."""
+        return self.budgets(task).ppo_steps
+
+    def at_steps(self, task) -> np.ndarray:
+        """Chapter 2: the step counts of the curves of ``task``'s arena (10,000 always among them)."""
+        budget = self.curve_steps(task)
+        grid = np.geomspace(self.first_step, budget, self.curve_points).round().astype(np.int64)
+        return np.unique(np.concatenate([grid, [10_000] if 10_000 <= budget else []]).astype(np.int64))
 
 
 PROFILES = {
     "quick": Profile(
-        name="quick", demos_per_instruction=3, random_controllers=64,
-        explore_steps={"masspoint": 5_000, "reacher": 5_000}, seeds=(0, 1),
+        name="quick", demos_per_instruction=3, random_controllers=64, seeds=(0, 1),
+        encoders={"gru-autoencoder": {"epochs": 15}}, curve_points=8, bc_demos=(1, 2, 5),
+        bc_tasks=("masspoint-goal", "reacher-goal", "masspoint-traj"),
     ),
     "full": Profile(
-        name="full", demos_per_instruction=5, random_controllers=256,
-        explore_steps={"masspoint": 10_000, "reacher": 20_000}, seeds=(0, 1, 2, 3, 4),
+        name="full", demos_per_instruction=5, random_controllers=256, seeds=(0, 1, 2, 3, 4),
+        bc_demos=(1, 2, 5, 10, 20), bc_tasks=("masspoint-goal", "reacher-goal", "masspoint-traj", "reacher-traj"),
     ),
 }
 

@@ -2,87 +2,59 @@
 
 A :class:`Task` is what every other part of goalmap takes: exploration rolls
 out its controllers, the follower and the baselines learn from its
-demonstrations and are scored by its metric (the README).
+demonstrations and are scored by its metric (the README). A task's name is
+``<environment>-<kind>``: an arena registered in :mod:`goalmap.envs` and a
+kind of task, ``goal`` (reach a target) or ``traj`` (pass a waypoint, then
+reach a target). What differs between the kinds is in :data:`KIND_SPECS`;
+what differs between arenas is in their records.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from functools import cached_property
+from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
 
 from goalmap import metrics
-from goalmap.demonstrators import DEMO_CONFIGS, DemoConfig, demonstrate_one, plan_reacher
-from goalmap.envs import masspoint, reacher
+from goalmap.demonstrators import demonstrate
+from goalmap.envs import DemoConfig, get_environment, task_names
 from goalmap.policies import MLPPolicy
+from goalmap.trajectories import Demos, Trajectories, pad_after_end
 
-TASK_NAMES = ("masspoint-goal", "masspoint-traj", "reacher-goal", "reacher-traj")
 INSTRUCTION_SETS = ("onehot", "random-binary")
 
-#: Success thresholds ``eps`` on the metric (ours).
-SUCCESS_THRESHOLD = {"masspoint": 0.1, "reacher": 0.02}
-#: Policy input scale so that positions span about [-1, 1] (ours).
-OBS_SCALE = {"masspoint": 1.0, "reacher": 1.0 / 0.21}
 #: Size of the random binary codes of the unfamiliar instruction set (ours).
 RANDOM_BINARY_DIM = 8
 
 
-@dataclass
-class Trajectories:
-    """A batch of observation trajectories, padded after each end with the last observation."""
+@dataclass(frozen=True)
+class KindSpec:
+    """What a kind of task decides: the goal space and the default trajectory encoder."""
 
-    obs: np.ndarray
-    """``(n, max_steps + 1, obs_dim)`` float32 observations ``o_0 .. o_T``."""
-    lengths: np.ndarray
-    """``(n,)`` steps taken per row (``T``); ``obs[i, lengths[i]]`` is the last observation."""
-
-    def __post_init__(self):
-        self.obs = np.asarray(self.obs)
-        self.lengths = np.asarray(self.lengths, dtype=np.int64)
-        if self.obs.ndim != 3 or self.lengths.shape != (len(self.obs),):
-            raise ValueError(
-                f"obs must be (n, T + 1, d) and lengths (n,), got {self.obs.shape} and {self.lengths.shape}"
-            )
-
-    def __len__(self) -> int:
-        return len(self.obs)
-
-    @property
-    def steps(self) -> int:
-        """Environment steps spent on all rows."""
-        return int(self.lengths.sum())
-
-    @property
-    def final(self) -> np.ndarray:
-        """``o_T`` of every row."""
-        return metrics.final_obs(self.obs, self.lengths)
-
-    def subset(self, idx) -> "Trajectories":
-        """The rows ``idx``."""
-        return Trajectories(self.obs[idx], self.lengths[idx])
+    goal_dim: int
+    """Size of a goal: ``o_T`` (2) or ``(o_mid, o_T)`` (4)."""
+    encoder: str
+    """Name of the follower's default trajectory encoder (:mod:`goalmap.encoders`)."""
+    words: str
+    """What its instructions ask, in words."""
 
 
-@dataclass
-class Demos(Trajectories):
-    """Demonstrations: trajectories plus their instructions and the demonstrator's actions."""
-
-    instruction_indices: np.ndarray = field(default=None)
-    """``(n,)`` index of the instruction each row demonstrates."""
-    actions: np.ndarray = field(default=None)
-    """``(n, max_steps, act_dim)`` actions, zero after the end. Only behaviour cloning reads them."""
-
-    def subset(self, idx) -> "Demos":
-        return Demos(self.obs[idx], self.lengths[idx], self.instruction_indices[idx], self.actions[idx])
-
-    def trajectories(self) -> Trajectories:
-        """The observations only: what the method of the paper is given."""
-        return Trajectories(self.obs, self.lengths)
+#: The two kinds of task (paper section 4.1.1).
+KIND_SPECS = {
+    "goal": KindSpec(goal_dim=2, encoder="final-observation", words="reach a target"),
+    "traj": KindSpec(goal_dim=4, encoder="gru-autoencoder", words="pass a waypoint, then reach a target"),
+}
 
 
-def _onehot_codes(arena_kind: str, n_targets: int, n_waypoints: int) -> np.ndarray:
-    if arena_kind == "goal":
+def __getattr__(name):
+    if name == "TASK_NAMES":  # the registered tasks, at the time of asking
+        return task_names()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _onehot_codes(kind: str, n_targets: int, n_waypoints: int) -> np.ndarray:
+    if kind == "goal":
         return np.eye(n_targets, dtype=np.float32)
     eye_w, eye_t = np.eye(n_waypoints), np.eye(n_targets)
     return np.array([np.concatenate([eye_w[j], eye_t[i]]) for j in range(n_waypoints)
@@ -103,14 +75,15 @@ class Task:
 
     def __init__(self, name, *, targets=None, waypoints=None, action_space="default",
                  instruction_set="onehot", seed=None):
-        if not isinstance(name, str) or name not in TASK_NAMES:
-            raise ValueError(f"name must be one of {TASK_NAMES}, got {name!r}")
+        if not isinstance(name, str) or name not in task_names():
+            raise ValueError(f"name must be one of {task_names()}, got {name!r}")
         self.name = name
         self.arena, self.kind = name.split("-")
+        self.environment = get_environment(self.arena)
+        """The arena's record (:class:`goalmap.envs.Environment`)."""
         self.seed = seed
         self.action_space = action_space
-        env_name = {"masspoint": "MassPoint", "reacher": "Reacher"}[self.arena]
-        self.env_id = f"goalmap/{env_name}{'Goal' if self.kind == 'goal' else 'Traj'}-v0"
+        self.env_id = self.environment.env_ids[self.kind]
         self.env_kwargs = {"targets": targets, "action_space": action_space}
         if self.kind == "traj":
             self.env_kwargs["waypoints"] = waypoints
@@ -123,13 +96,19 @@ class Task:
         self.max_steps = probe.cfg.max_steps
         self.obs_dim = 2
         self.act_dim = probe.action_space.shape[0]
-        self.success_threshold = SUCCESS_THRESHOLD[self.arena]
+        self.success_threshold = self.environment.success_threshold
         half = float(probe.observation_space.high[0])
-        self.goal_dim = 2 if self.kind == "goal" else 4
+        spec = KIND_SPECS[self.kind]
+        self.goal_dim = spec.goal_dim
         self.goal_bounds = (np.full(self.goal_dim, -half), np.full(self.goal_dim, half))
+        self.obs_bounds = (np.full(self.obs_dim, -half), np.full(self.obs_dim, half))
+        """The observation box ``(low, high)``."""
+        self.encoder = spec.encoder
+        """Name of the follower's default trajectory encoder for this task."""
+        self.obs_scale = self.environment.obs_scale
         self.policy = MLPPolicy(
             obs_dim=2, act_dim=self.act_dim, act_low=(-1.0,) * self.act_dim,
-            act_high=(1.0,) * self.act_dim, horizon=self.max_steps, obs_scale=OBS_SCALE[self.arena],
+            act_high=(1.0,) * self.act_dim, horizon=self.max_steps, obs_scale=self.obs_scale,
         )
         # instruction k -> (waypoint index or -1, target index)
         nt, nw = len(self.targets), len(self.waypoints)
@@ -144,7 +123,7 @@ class Task:
                              for j, i in zip(self.instruction_waypoints, self.instruction_targets)]
         self.instruction_set = instruction_set
         self.instructions = self._codes(instruction_set, seed)
-        self.demo_config: DemoConfig = DEMO_CONFIGS[self.arena]
+        self.demo_config: DemoConfig = self.environment.demo_config
 
     # -- instructions -----------------------------------------------------------------
     @property
@@ -203,10 +182,6 @@ class Task:
         """A new Gymnasium environment of this task."""
         return gym.make(self.env_id, **{**self.env_kwargs, **overrides})
 
-    @cached_property
-    def _pool(self):
-        return reacher.ReacherPool() if self.arena == "reacher" else None
-
     @property
     def param_dim(self) -> int:
         """Parameters of one controller."""
@@ -222,33 +197,39 @@ class Task:
         rng = None if seed is None else np.random.default_rng(seed)
         if len(params) == 0:
             return Trajectories(np.zeros((0, self.max_steps + 1, 2), np.float32), np.zeros(0, np.int64))
-        if self.arena == "masspoint":
-            obs, lengths = masspoint.rollout(self.cfg, self.targets, self.policy, params, rng)
-        else:
-            obs, lengths = self._pool.rollout(self.cfg, self.targets, self.policy, params, rng)
+        obs, lengths = self.environment.rollout(self.cfg, self.targets, self.policy, params, rng)
         return Trajectories(obs, lengths)
 
-    def rollout_env(self, params, *, seed=None) -> Trajectories:
-        """Reference rollout: a plain loop over the Gymnasium environment, one row at a time."""
+    def rollout_env(self, params, *, seed=None, return_ends: bool = False):
+        """Reference rollout: a plain loop over the Gymnasium environment, one row at a time.
+
+        With ``return_ends``, also how each episode ended, read from the
+        environment's last ``info``: ``"target"`` (a target was touched),
+        ``"wall"`` (a wall was, in an arena that reports ``hit_wall``) or
+        ``"limit"`` (the step limit).
+        """
         params = np.asarray(params, dtype=np.float64)
         env = self.make_env()
         n, T = len(params), self.max_steps
         obs = np.zeros((n, T + 1, 2), np.float32)
         lengths = np.zeros(n, np.int64)
+        ends = np.empty(n, dtype=object)
         for i in range(n):
             w = self.policy.unpack(params[i : i + 1])
             o, _ = env.reset(seed=None if seed is None else seed + i)
             obs[i, 0] = o
             for t in range(T):
                 a = self.policy.forward(w, o[None], t)[0]
-                o, _, term, trunc, _ = env.step(a)
+                o, _, term, trunc, info = env.step(a)
                 obs[i, t + 1] = o
                 if term or trunc:
                     lengths[i] = t + 1
+                    ends[i] = ("target" if info["touched_target"] >= 0 else
+                               "wall" if info.get("hit_wall", False) else "limit")
                     break
         env.close()
-        masspoint.pad_after_end(obs, lengths)
-        return Trajectories(obs, lengths)
+        pad_after_end(obs, lengths)
+        return (Trajectories(obs, lengths), ends.astype(str)) if return_ends else Trajectories(obs, lengths)
 
     # -- goals and metric -------------------------------------------------------------
     def goals(self, trajectories: Trajectories) -> np.ndarray:
@@ -278,36 +259,26 @@ class Task:
         return np.asarray(scores) <= self.success_threshold
 
     # -- demonstrations ---------------------------------------------------------------
-    def demonstrate(self, n_per_instruction: int, seed: int = 0, *, config: DemoConfig | None = None) -> Demos:
-        """``n_per_instruction`` scripted demonstrations of every instruction (seeded)."""
-        if isinstance(n_per_instruction, bool) or not isinstance(n_per_instruction, (int, np.integer)):
-            raise TypeError(f"n_per_instruction must be an int, got {n_per_instruction!r}")
-        if n_per_instruction < 1:
-            raise ValueError(f"n_per_instruction must be >= 1, got {n_per_instruction}")
+    def demonstrate(self, demos_per_instruction: int, seed: int = 0, *, config: DemoConfig | None = None) -> Demos:
+        """``demos_per_instruction`` scripted demonstrations of every instruction (seeded).
+
+        Rows are laid out instruction by instruction (:mod:`goalmap.demonstrators`).
+        """
+        n = demos_per_instruction
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
+            raise TypeError(f"demos_per_instruction must be an int, got {n!r}")
+        if n < 1:
+            raise ValueError(f"demos_per_instruction must be >= 1, got {n}")
         cfg = config or self.demo_config
         rng = np.random.default_rng(seed)
         env = self.make_env()
-        n = self.n_instructions * n_per_instruction
-        T = self.max_steps
-        obs = np.zeros((n, T + 1, 2), np.float32)
-        actions = np.zeros((n, T, self.act_dim), np.float32)
-        lengths = np.zeros(n, np.int64)
-        idx = np.repeat(np.arange(self.n_instructions), n_per_instruction)
-        for row, k in enumerate(idx):
-            way, tgt = self.instruction_points([k])
-            aims = [tgt[0] + rng.uniform(-cfg.target_jitter, cfg.target_jitter, 2)]
-            if self.kind == "traj":
-                aims.insert(0, way[0] + rng.uniform(-cfg.waypoint_jitter, cfg.waypoint_jitter, 2))
-            plan = None
-            if self.arena == "reacher" and self.kind == "traj":
-                # the arm has 15 steps: a planned path, tracked with feedback (see demonstrators.py)
-                plan = plan_reacher(self.action_space, self.targets, way[0], tgt[0])
-            o, a = demonstrate_one(env, self.arena, aims, cfg, rng, seed=int(rng.integers(2**31)), plan=plan)
-            L = len(a)
-            obs[row, : L + 1], actions[row, :L], lengths[row] = o, a, L
+        idx = np.repeat(np.arange(self.n_instructions), n)
+        way, tgt = self.instruction_points(idx)
+        rows = [(int(k), None if self.kind == "goal" else way[r], tgt[r]) for r, k in enumerate(idx)]
+        demos = demonstrate(self.environment, env, self.kind, rows, cfg, rng, max_steps=self.max_steps,
+                            act_dim=self.act_dim)
         env.close()
-        masspoint.pad_after_end(obs, lengths)
-        return Demos(obs, lengths, idx, actions)
+        return demos
 
     def __repr__(self) -> str:
         return (f"Task({self.name!r}, instructions={self.n_instructions}x{self.code_dim}, "

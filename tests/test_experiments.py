@@ -5,9 +5,9 @@ import pytest
 
 from goalmap import plots
 from goalmap.experiments import (
-    EXPERIMENTS,
     execute,
     experiment_config,
+    experiment_names,
     mean_curve,
     methods_of,
     plan_runs,
@@ -74,7 +74,7 @@ def test_threshold_table_and_markdown():
     assert "not reached within the budget" in threshold_markdown(_records())
 
 
-@pytest.mark.parametrize("experiment", EXPERIMENTS)
+@pytest.mark.parametrize("experiment", experiment_names())
 def test_figures_draw_every_method_and_threshold(experiment, tmp_path):
     recs = _records(experiment)
     fig = plots.figure_experiment(recs, experiment, thresholds(), save_to=tmp_path / experiment)

@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 
+import goalmap
+
 from goalmap import make_task
 from goalmap.buffer import Buffer
 from goalmap.exploration import (
@@ -12,7 +14,6 @@ from goalmap.exploration import (
     exploration_curve,
     exploration_curves,
     explore,
-    get_exploration_budgets,
     random_search,
     with_phase,
 )
@@ -191,9 +192,13 @@ def test_exploration_curve(masspoint):
 
 
 def test_budgets():
-    quick, full = get_exploration_budgets("quick"), get_exploration_budgets("full")
+    from goalmap.profiles import get_profile
+
+    quick, full = get_profile("quick"), get_profile("full")
     for b in (quick, full):
         for arena in ("masspoint", "reacher"):
             at = b.at_steps(arena)
-            assert at[0] == b.first_step and at[-1] == b.curve_steps[arena] and (np.diff(at) > 0).all()
+            assert at[0] == b.first_step and at[-1] == b.curve_steps(arena) and (np.diff(at) > 0).all()
     assert 10_000 in quick.at_steps("masspoint") and 10_000 in full.at_steps("masspoint")
+    # chapters 3 and 4 explore with the same budgets: one per task and profile
+    assert full.explore_steps("masspoint-traj") == full.explore_steps(goalmap.make_task("masspoint-traj")) == 50_000

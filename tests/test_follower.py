@@ -14,12 +14,13 @@ from goalmap.buffer import Buffer
 from goalmap.distance import DistanceConfig
 from goalmap.encoders import AutoencoderConfig
 from goalmap.exploration import explore
-from goalmap.follower import FollowerConfig, InstructionFollower, buffer_scores, embedding_distances
+from goalmap.analysis import buffer_scores, embedding_distances
+from goalmap.follower import FollowerConfig, InstructionFollower
 from goalmap.tasks import Demos
 
 #: A lighter Dist_phi training for the quick tests (the thresholds use the defaults).
 FAST = FollowerConfig(distance=DistanceConfig(batches_per_epoch=40, batch_size=256),
-                      autoencoder=AutoencoderConfig(latent_dim=4, hidden=16, epochs=4, patience=4))
+                      encoders={"gru-autoencoder": AutoencoderConfig(latent_dim=4, hidden=16, epochs=4, patience=4)})
 
 
 @pytest.fixture(scope="module")
@@ -258,7 +259,7 @@ def test_save_load_round_trip_traj_task(mp_traj, tmp_path):
 def test_trajectory_task_follower_shapes(mp_traj):
     task, buffer, demos, follower = mp_traj
     assert follower.goal_dim == 4 and follower.code_dim == 7
-    assert follower.encoder.latent_dim == FAST.autoencoder.latent_dim
+    assert follower.encoder.latent_dim == FAST.encoder_config("gru-autoencoder").latent_dim
     sel = follower.select(task.instructions)
     assert sel.goals.shape == (10, 4) and sel.params.shape == (10, task.param_dim)
     lo, hi = task.goal_bounds

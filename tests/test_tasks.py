@@ -116,7 +116,7 @@ def test_rollout_and_demo_errors():
         task.rollout(np.zeros((3, task.param_dim + 1)))
     with pytest.raises(ValueError, match="params"):
         task.rollout(np.full((3, task.param_dim), np.nan))
-    with pytest.raises(ValueError, match="n_per_instruction"):
+    with pytest.raises(ValueError, match="demos_per_instruction"):
         task.demonstrate(0)
-    with pytest.raises(TypeError, match="n_per_instruction"):
+    with pytest.raises(TypeError, match="demos_per_instruction"):
         task.demonstrate(2.5)

@@ -33,7 +33,9 @@ from goalmap.baselines.wrapper import (
     rollout_instructions,
 )
 from goalmap.io import write_bytes_atomic
-from goalmap.tasks import OBS_SCALE, Demos, Task, Trajectories
+from goalmap.tasks import Task
+from goalmap.threads import torch_threads
+from goalmap.trajectories import Demos, Trajectories
 
 
 @dataclass(frozen=True)
@@ -136,7 +138,7 @@ class BCFollower:
     def _spec(task: Task, demos: Demos | None = None) -> dict:
         spec = {"task": task.name, "observation_dim": observation_dim(task), "code_dim": task.code_dim,
                 "act_dim": task.act_dim, "action_space": task.action_space, "obs_dim": task.obs_dim,
-                "obs_scale": OBS_SCALE[task.arena]}
+                "obs_scale": task.obs_scale}
         if demos is not None:
             spec.update(n_demos=len(demos), demo_steps=demos.steps)
         return spec
@@ -220,9 +222,7 @@ def train(task: Task, demos: Demos, *, seed: int = 0, config: BCConfig | None = 
         raise TypeError(f"config must be a BCConfig, got {type(config).__name__}")
     x_np, y_np = pairs(task, demos)
     spec = BCFollower._spec(task, demos)
-    threads = torch.get_num_threads()
-    torch.set_num_threads(config.torch_threads)
-    try:
+    with torch_threads(config.torch_threads):
         torch.manual_seed(seed)
         gen = torch.Generator().manual_seed(seed)
         net = _network(spec["observation_dim"], config.hidden, task.act_dim)
@@ -243,8 +243,6 @@ def train(task: Task, demos: Demos, *, seed: int = 0, config: BCConfig | None = 
             follower.loss_curve.append(total / m)
         net.eval()
         return follower
-    finally:
-        torch.set_num_threads(threads)
 
 
 def demo_curve(task: Task, n_demos_grid, *, seed: int = 0, config: BCConfig | None = None,

@@ -43,7 +43,10 @@ from goalmap.baselines.wrapper import (
     rollout_instructions,
 )
 from goalmap.io import write_bytes_atomic
-from goalmap.tasks import Task, Trajectories
+from goalmap.checks import check_int
+from goalmap.tasks import Task
+from goalmap.threads import torch_threads
+from goalmap.trajectories import Trajectories
 
 #: Step counts of experiment E1 (the book, chapters 6 to 9): the default evaluation grid.
 EVAL_GRID = (1_000, 2_000, 5_000, 10_000, 20_000, 50_000, 100_000)
@@ -51,7 +54,6 @@ EVAL_GRID = (1_000, 2_000, 5_000, 10_000, 20_000, 50_000, 100_000)
 #: Version tag of the saved files.
 FORMAT = "goalmap.baselines.ppo/1"
 
-_ZOO = "rl-baselines3-zoo hyperparams/ppo.yml, Reacher-v2"
 _SB3 = "Stable-Baselines3 PPO defaults"
 
 
@@ -120,8 +122,11 @@ class PPOConfig:
 
     @classmethod
     def for_task(cls, task: Task) -> "PPOConfig":
-        """The configuration of ``task``'s arena: :data:`MASSPOINT_PPO` or :data:`REACHER_PPO`."""
-        return REACHER_PPO if check_task(task).arena == "reacher" else MASSPOINT_PPO
+        """The configuration of ``task``'s arena: its record's ``ppo`` fields over these defaults.
+
+        MassPoint's are :data:`MASSPOINT_PPO`, Reacher's :data:`REACHER_PPO`.
+        """
+        return cls(**{"source": _SB3, **check_task(task).environment.ppo})
 
     def to_dict(self) -> dict:
         """A JSON-ready dict."""
@@ -139,23 +144,17 @@ class PPOConfig:
         return cls(**d)
 
 
-#: MassPoint: Stable-Baselines3's PPO defaults, unchanged.
-MASSPOINT_PPO = PPOConfig()
+def _for_environment(name: str) -> PPOConfig:
+    from goalmap.envs import get_environment
 
-#: Reacher: rl-baselines3-zoo's tuned ``Reacher-v2`` PPO entry (Raffin, 2020).
-REACHER_PPO = PPOConfig(
-    source=_ZOO, n_steps=512, batch_size=32, n_epochs=5, learning_rate=0.000104019, gamma=0.9,
-    gae_lambda=1.0, clip_range=0.3, ent_coef=7.52585e-08, vf_coef=0.950368, max_grad_norm=0.9,
-    normalize_obs=True, normalize_reward=True,
-)
+    return PPOConfig(**{"source": _SB3, **get_environment(name).ppo})
 
 
-def _check_int(name, value, low):
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise TypeError(f"{name} must be an int, got {value!r}")
-    if value < low:
-        raise ValueError(f"{name} must be >= {low}, got {value}")
-    return int(value)
+#: MassPoint: Stable-Baselines3's PPO defaults, unchanged (its record's ``ppo``).
+MASSPOINT_PPO = _for_environment("masspoint")
+
+#: Reacher: rl-baselines3-zoo's tuned ``Reacher-v2`` PPO entry (Raffin, 2020; its record's ``ppo``).
+REACHER_PPO = _for_environment("reacher")
 
 
 def eval_grid(budget_steps: int, eval_every=None, eval_at=None) -> list[int]:
@@ -168,10 +167,10 @@ def eval_grid(budget_steps: int, eval_every=None, eval_at=None) -> list[int]:
     if eval_every is not None and eval_at is not None:
         raise ValueError("give eval_every or eval_at, not both")
     if eval_every is not None:
-        k = _check_int("eval_every", eval_every, 1)
+        k = check_int(eval_every, "eval_every", 1)
         grid = list(range(k, budget_steps + 1, k))
     elif eval_at is not None:
-        grid = [_check_int("eval_at[i]", int(g) if isinstance(g, np.integer) else g, 0) for g in eval_at]
+        grid = [check_int(int(g) if isinstance(g, np.integer) else g, "eval_at[i]", 0) for g in eval_at]
         if any(g > budget_steps for g in grid):
             raise ValueError(f"eval_at must lie in [0, budget_steps={budget_steps}], got {list(eval_at)}")
     else:
@@ -429,8 +428,8 @@ def train(task: Task, budget_steps: int, *, seed: int = 0, eval_every: int | Non
     new curve counts steps from 0.
     """
     task = check_task(task)
-    budget_steps = _check_int("budget_steps", budget_steps, 1)
-    seed = _check_int("seed", seed, 0)
+    budget_steps = check_int(budget_steps, "budget_steps", 1)
+    seed = check_int(seed, "seed", 0)
     if init is not None:
         if not isinstance(init, PPOFollower):
             raise TypeError(f"init must be a PPOFollower, got {type(init).__name__}")
@@ -444,9 +443,7 @@ def train(task: Task, budget_steps: int, *, seed: int = 0, eval_every: int | Non
     if not isinstance(config, PPOConfig):
         raise TypeError(f"config must be a PPOConfig, got {type(config).__name__}")
     grid = eval_grid(budget_steps, eval_every, eval_at)
-    threads = torch.get_num_threads()
-    torch.set_num_threads(config.torch_threads)
-    try:
+    with torch_threads(config.torch_threads):
         model, venv = _make_model(task, config, seed, code_dim)
         if init is not None:
             # a deep copy: the optimiser would otherwise share its state tensors with init's
@@ -467,8 +464,6 @@ def train(task: Task, budget_steps: int, *, seed: int = 0, eval_every: int | Non
         follower = follower_now()
         follower.curve = cb.curve
         return follower
-    finally:
-        torch.set_num_threads(threads)
 
 
 __all__ = ["EVAL_GRID", "MASSPOINT_PPO", "REACHER_PPO", "Normalization", "PPOConfig", "PPOFollower",

@@ -57,8 +57,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from goalmap.envs.masspoint import pad_after_end
-from goalmap.tasks import Task, Trajectories
+from goalmap.tasks import Task
+from goalmap.trajectories import Trajectories, pad_after_end
 
 #: ``act(obs) -> actions``: ``(n, obs_dim)`` float32 wrapper observations to ``(n, act_dim)`` actions.
 Actor = Callable[[np.ndarray], np.ndarray]

@@ -8,7 +8,8 @@ by a bounded angle each step; it observes only its position and has at most
 
 The step rule is written once, in :func:`step`, and shared by the Gymnasium
 environment (one agent) and the batched rollout (a population), so that the
-two produce the same trajectories.
+two produce the same trajectories. The module ends with MassPoint's
+scripted demonstrator, its drawing and its record, :data:`MASSPOINT`.
 """
 
 from __future__ import annotations
@@ -21,18 +22,17 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
+from goalmap.envs.base import ACTION_SPACES, Budgets, DemoConfig, Environment, check_action, register_environment
 from goalmap.envs.layouts import MASSPOINT_TARGETS, MASSPOINT_WAYPOINTS, validate_layout
 from goalmap.policies import MLPPolicy
-
-ACTION_SPACES = ("default", "alt")
-
+from goalmap.trajectories import pad_after_end
 
 @dataclass(frozen=True)
 class MassPointConfig:
     """Physical constants of MassPoint (all ours unless said otherwise)."""
 
-    arena: float = 1.0
-    """Half-width of the square arena ``[-arena, arena]^2`` (paper: a 2 x 2 arena)."""
+    half_width: float = 1.0
+    """Half-width of the square arena ``[-half_width, half_width]^2`` (paper: a 2 x 2 arena)."""
     start: tuple[float, float] = (0.0, -0.8)
     """Start position, in the lower part of the arena (paper)."""
     start_heading: float = math.pi / 2
@@ -53,7 +53,7 @@ class MassPointConfig:
     def __post_init__(self):
         if self.action_space not in ACTION_SPACES:
             raise ValueError(f"action_space must be one of {ACTION_SPACES}, got {self.action_space!r}")
-        for name in ("speed", "theta_max", "r_touch", "arena"):
+        for name in ("speed", "theta_max", "r_touch", "half_width"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
         if int(self.max_steps) != self.max_steps or self.max_steps < 1:
@@ -65,16 +65,6 @@ class MassPointConfig:
     def act_dim(self) -> int:
         """Action size (derived from ``action_space``)."""
         return 1 if self.action_space == "default" else 2
-
-
-def check_action(action, act_dim: int) -> np.ndarray:
-    """Validate one action: a finite array of shape ``(act_dim,)``; return it clipped to [-1, 1]."""
-    a = np.asarray(action, dtype=np.float64)
-    if a.shape != (act_dim,):
-        raise ValueError(f"action must have shape ({act_dim},), got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"action must be finite, got {a.tolist()}")
-    return np.clip(a, -1.0, 1.0)
 
 
 def step(cfg: MassPointConfig, targets: np.ndarray, pos, heading, action):
@@ -92,8 +82,8 @@ def step(cfg: MassPointConfig, targets: np.ndarray, pos, heading, action):
     new = np.empty_like(pos)
     new[:, 0] = pos[:, 0] + speed * np.cos(heading)  # position += v (cos, sin)(heading)
     new[:, 1] = pos[:, 1] + speed * np.sin(heading)
-    hit_wall = (np.abs(new) >= cfg.arena).any(axis=1)
-    np.clip(new, -cfg.arena, cfg.arena, out=new)
+    hit_wall = (np.abs(new) >= cfg.half_width).any(axis=1)
+    np.clip(new, -cfg.half_width, cfg.half_width, out=new)
     r2 = cfg.r_touch**2
     touched = np.zeros(len(new), dtype=bool)
     for tx, ty in targets:  # a handful of targets: a loop over them beats an (n, k, 2) array
@@ -152,15 +142,6 @@ def rollout(cfg: MassPointConfig, targets: np.ndarray, policy: MLPPolicy, params
     return obs, lengths
 
 
-def pad_after_end(obs: np.ndarray, lengths: np.ndarray) -> None:
-    """In place: ``obs[i, t] = obs[i, lengths[i]]`` for every ``t > lengths[i]``."""
-    T1 = obs.shape[1]
-    after = np.arange(T1)[None, :] > lengths[:, None]
-    if after.any():
-        last = obs[np.arange(len(obs)), lengths]
-        obs[after] = np.broadcast_to(last[:, None, :], obs.shape)[after]
-
-
 class MassPointGoalEnv(gym.Env, EzPickle):
     """
     ## Description
@@ -214,6 +195,7 @@ class MassPointGoalEnv(gym.Env, EzPickle):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
     has_waypoints = False
+    environment_name = "masspoint"
 
     def __init__(
         self,
@@ -235,7 +217,7 @@ class MassPointGoalEnv(gym.Env, EzPickle):
             speed=speed, theta_max=theta_max, max_steps=max_steps, r_touch=r_touch,
             start_noise=start_noise, action_space=action_space,
         )
-        a = self.cfg.arena
+        a = self.cfg.half_width
         self.targets = validate_layout(
             MASSPOINT_TARGETS if targets is None else targets, name="targets", low=-a, high=a,
             start=self.cfg.start, min_start_distance=r_touch,
@@ -292,7 +274,7 @@ class MassPointGoalEnv(gym.Env, EzPickle):
     def render(self):
         if self.render_mode != "rgb_array":
             return None
-        from goalmap.plots import render_arena_rgb  # matplotlib only when rendering
+        from goalmap.envs.drawing import render_arena_rgb  # matplotlib only when rendering
 
         return render_arena_rgb(self, np.asarray(self._path))
 
@@ -342,3 +324,82 @@ class MassPointTrajEnv(MassPointGoalEnv):
 def config_from_kwargs(**kwargs) -> MassPointConfig:
     """A :class:`MassPointConfig` with the given fields replaced."""
     return replace(MassPointConfig(), **kwargs)
+
+
+# -- the demonstrator ---------------------------------------------------------------------
+
+def _wrap(angle):
+    return (angle + np.pi) % (2 * np.pi) - np.pi
+
+
+def demo_action(env, aim: np.ndarray) -> np.ndarray:
+    """Turn towards ``aim``: the heading error in units of ``theta_max`` (ours).
+
+    In the ``"alt"`` action space, also full speed far away and slower when close.
+    """
+    pos = env._pos[0]
+    desired = np.arctan2(aim[1] - pos[1], aim[0] - pos[0])
+    turn = np.clip(_wrap(desired - env._heading[0]) / env.cfg.theta_max, -1.0, 1.0)
+    if env.cfg.action_space == "alt":
+        # full speed far away, slower when close (speed setting in [-1, 1])
+        speed = np.clip(4.0 * np.linalg.norm(aim - pos) - 1.0, -1.0, 1.0)
+        return np.array([turn, speed])
+    return np.array([turn])
+
+
+def demonstrator(env, kind: str, waypoint, target):
+    """MassPoint's demonstrator for one instruction: steer towards each aim point in turn."""
+    return lambda env, aim, t: demo_action(env, aim)
+
+
+# -- drawing ------------------------------------------------------------------------------
+
+def draw(ax, cfg: MassPointConfig):
+    """The walled square and the start with its heading; returns the start position."""
+    from matplotlib import patches
+
+    from goalmap.envs.drawing import ARENA_COLORS
+
+    a = cfg.half_width
+    ax.add_patch(patches.Rectangle((-a, -a), 2 * a, 2 * a, fill=False, lw=2.5,
+                                   ec=ARENA_COLORS["wall"], gid="wall", zorder=1))
+    start = np.asarray(cfg.start, dtype=np.float64)
+    heading = np.array([np.cos(cfg.start_heading), np.sin(cfg.start_heading)])
+    ax.annotate("", xy=start + 0.16 * heading, xytext=start, zorder=4,
+                arrowprops=dict(arrowstyle="->", color=ARENA_COLORS["start"], lw=1.2))
+    return start
+
+
+# -- the record ---------------------------------------------------------------------------
+
+def batch_rollout(cfg, targets, policy, params, rng=None):
+    """:func:`rollout`, in the signature of :attr:`goalmap.envs.Environment.rollout`."""
+    return rollout(cfg, targets, policy, params, rng)
+
+
+MASSPOINT = register_environment(Environment(
+    name="masspoint",
+    env_ids={"goal": "goalmap/MassPointGoal-v0", "traj": "goalmap/MassPointTraj-v0"},
+    entry_points={"goal": "goalmap.envs.masspoint:MassPointGoalEnv", "traj": "goalmap.envs.masspoint:MassPointTrajEnv"},
+    half_width=MassPointConfig().half_width,
+    start=MassPointConfig().start,
+    touch_radius=MassPointConfig().r_touch,
+    default_targets=MASSPOINT_TARGETS,
+    default_waypoints=MASSPOINT_WAYPOINTS,
+    success_threshold=0.1,
+    obs_scale=1.0,
+    rollout=batch_rollout,
+    demonstrator=demonstrator,
+    demo_config=DemoConfig(action_noise=0.1, waypoint_jitter=0.03, switch_radius=0.05),
+    draw=draw,
+    ticks=(-1, 0, 1),
+    margin=0.08,
+    budgets={
+        "quick": Budgets(explore_steps={"goal": 5_000, "traj": 5_000}, curve_steps=20_000, ppo_steps=5_000),
+        "full": Budgets(explore_steps={"goal": 10_000, "traj": 50_000}, curve_steps=100_000,
+                        ppo_steps=100_000),
+    },
+    ppo={"source": "Stable-Baselines3 PPO defaults"},
+    description="a point that moves forward at a fixed speed and turns (2-D, walls, 50 steps)",
+))
+"""MassPoint's record (registered on import)."""

@@ -1,23 +1,30 @@
-"""The paper's experiments (the book, chapters 6 to 9): definitions, the sweep runner and summaries.
+"""The paper's experiments (the book, chapters 6 to 9): records, the sweep runner and summaries.
 
-``run_experiment("data-efficiency", "quick")`` runs every (task, method, seed)
-of an experiment, skipping the runs already in ``results/``.
+An experiment is one record (:class:`Experiment`), registered by name
+(:func:`register_experiment`); the paper's four are in
+:mod:`goalmap.experiments.definitions`. ``run_experiment("data-efficiency",
+"quick")`` runs every (task, method, seed) of one, skipping the runs already
+in ``results/``.
 """
 
 from pathlib import Path as _Path
 
+from goalmap.experiments import definitions  # noqa: F401  (registers the paper's four experiments)
 from goalmap.experiments.definitions import (
-    EXPERIMENTS,
     ActionSwapConfig,
     DataEfficiencyConfig,
     InstructionSwapConfig,
     NoiseAblationConfig,
-    execute,
-    experiment_config,
-    methods_of,
-    plan_runs,
 )
-from goalmap.experiments.runner import Run, load_results, run_sweep, validate_result
+from goalmap.experiments.registry import (
+    Experiment,
+    config_dict,
+    experiment_names,
+    get_experiment,
+    register_experiment,
+    unregister_experiment,
+)
+from goalmap.experiments.runner import Run, execute, load_results, plan_runs, run_sweep, validate_result
 from goalmap.experiments.summary import (
     mean_curve,
     steps_to_threshold,
@@ -30,6 +37,16 @@ from goalmap.experiments.summary import (
 PROJECT_ROOT = _Path(__file__).resolve().parents[2]
 
 
+def experiment_config(name: str, profile: str):
+    """The config of experiment ``name`` on ``profile`` (its record's)."""
+    return get_experiment(name).config(profile)
+
+
+def methods_of(name: str) -> tuple:
+    """The methods experiment ``name`` compares."""
+    return get_experiment(name).methods
+
+
 def run_experiment(name: str, profile: str = "quick", *, tasks=None, methods=None, seeds=None, jobs=None,
                    results_dir="results", progress: bool = True):
     """Run (or resume) experiment ``name`` on ``profile``; return the paths of its results."""
@@ -37,19 +54,11 @@ def run_experiment(name: str, profile: str = "quick", *, tasks=None, methods=Non
     return run_sweep(runs, execute, results_dir=results_dir, jobs=jobs, progress=progress)
 
 
-__all__ = [
-    "EXPERIMENTS", "ActionSwapConfig", "DataEfficiencyConfig", "InstructionSwapConfig", "NoiseAblationConfig",
-    "Run", "execute", "experiment_config", "load_results", "mean_curve", "methods_of", "plan_runs",
-    "full_results", "load_results_file", "results_for", "run_experiment", "run_sweep", "steps_to_threshold", "threshold_markdown", "threshold_table", "thresholds", "validate_result",
-]
-
-
 def library_hash() -> str:
     """A hash of the library's source files: keys caches of results computed by this code."""
     import hashlib
-    from pathlib import Path
 
-    root = Path(__file__).resolve().parents[1]
+    root = _Path(__file__).resolve().parents[1]
     h = hashlib.sha256()
     for p in sorted(root.rglob("*.py")):
         h.update(str(p.relative_to(root)).encode())
@@ -59,9 +68,7 @@ def library_hash() -> str:
 
 def full_results(name: str, *, results_dir=None):
     """The committed full-profile results of experiment ``name``, or ``None`` unless every run is there."""
-    from pathlib import Path
-
-    results_dir = Path(results_dir) if results_dir is not None else PROJECT_ROOT / "results"
+    results_dir = _Path(results_dir) if results_dir is not None else PROJECT_ROOT / "results"
     runs = plan_runs(name, "full")
     if all(r.path(results_dir).exists() for r in runs):
         return [load_results_file(r.path(results_dir)) for r in runs]
@@ -78,18 +85,16 @@ def results_for(name: str, *, profile: str | None = None, results_dir=None, scra
     the tests and the book build do, computes them once per version of the
     code). ``where`` says which.
     """
-    from pathlib import Path
-
     from goalmap.profiles import get_profile
 
     profile = profile or get_profile().name
-    results_dir = Path(results_dir) if results_dir is not None else PROJECT_ROOT / "results"
-    scratch_dir = Path(scratch_dir) if scratch_dir is not None else PROJECT_ROOT / "_build" / "results"
+    results_dir = _Path(results_dir) if results_dir is not None else PROJECT_ROOT / "results"
+    scratch_dir = _Path(scratch_dir) if scratch_dir is not None else PROJECT_ROOT / "_build" / "results"
     if profile == "full":
         full = full_results(name, results_dir=results_dir)
         if full is not None:
             return full, f"full profile, results/{name}"
-    scratch = Path(scratch_dir) / library_hash()
+    scratch = _Path(scratch_dir) / library_hash()
     runs = plan_runs(name, "quick")
     run_sweep(runs, execute, results_dir=scratch, jobs=jobs, progress=progress)
     return [load_results_file(r.path(scratch)) for r in runs], "quick profile, run live"
@@ -101,3 +106,13 @@ def load_results_file(path) -> dict:
 
     with open(path) as f:
         return validate_result(json.load(f))
+
+
+__all__ = [
+    "PROJECT_ROOT", "ActionSwapConfig", "DataEfficiencyConfig", "Experiment", "InstructionSwapConfig",
+    "NoiseAblationConfig", "Run", "config_dict", "execute", "experiment_config", "experiment_names",
+    "full_results", "get_experiment", "library_hash", "load_results", "load_results_file", "mean_curve",
+    "methods_of", "plan_runs", "register_experiment", "results_for", "run_experiment", "run_sweep",
+    "steps_to_threshold", "threshold_markdown", "threshold_table", "thresholds", "unregister_experiment",
+    "validate_result",
+]

@@ -17,20 +17,23 @@ task's instructions of its metric, ``steps`` the experiment's x axis:
   Ours: the new GEP budget (encoder and ``Dist_phi`` kept); PPO, BC: start over.
 - **E4 noise-ablation**: ours only, GEP budget, for each ``sigma``.
 
-Ours uses the follower's defaults (``FollowerConfig``) except for the
-epochs of ``f_traj``'s training, which come from the profile
-(``goalmap.follower.get_follow_budgets``): fewer on ``quick``.
+Ours uses the follower's defaults (``FollowerConfig``) except for its
+encoders' settings, which come from the profile (``Profile.encoders``):
+fewer epochs of ``f_traj``'s training on ``quick``.
+
+Each experiment is registered as one record (:mod:`goalmap.experiments.registry`)
+at the end of this module.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
-from goalmap.tasks import TASK_NAMES, make_task
+from goalmap.experiments.registry import Experiment, register_experiment
+from goalmap.tasks import make_task
 
-EXPERIMENTS = ("data-efficiency", "instruction-swap", "action-swap", "noise-ablation")
 METHODS = ("ours", "ppo", "bc")
 
 
@@ -50,8 +53,8 @@ class DataEfficiencyConfig:
 class InstructionSwapConfig:
     """E2: adapting to an unfamiliar instruction set (random binary codes)."""
 
-    pretrain_steps: dict
-    """Environment steps of the first stage per arena: ours' GEP budget and PPO's pre-training."""
+    pretrain_steps: int = 20_000
+    """Environment steps of the first stage: ours' GEP budget and PPO's pre-training."""
     demos_per_instruction: int = 5
     """Demonstrations per instruction of the original (one-hot) instruction set."""
     adapt_demos: tuple = (1, 2, 5, 10)
@@ -64,8 +67,8 @@ class InstructionSwapConfig:
 class ActionSwapConfig:
     """E3: adapting to a new action space (``action_space="alt"``)."""
 
-    pretrain_steps: dict
-    """GEP budget per arena in the original action space (trains ours' encoder and ``Dist_phi``)."""
+    pretrain_steps: int = 20_000
+    """GEP budget in the original action space (trains ours' encoder and ``Dist_phi``)."""
     grid: tuple = (1_000, 2_000, 5_000, 10_000, 20_000, 50_000, 100_000)
     """Environment-step budgets in the new action space."""
     demos_per_instruction: int = 5
@@ -86,49 +89,14 @@ class NoiseAblationConfig:
     """Demonstrations per instruction."""
 
 
-def experiment_config(name: str, profile: str):
-    """The config of experiment ``name`` for ``profile`` (``quick`` or ``full``)."""
-    if profile not in ("quick", "full"):
-        raise ValueError(f"profile must be 'quick' or 'full', got {profile!r}")
-    quick = profile == "quick"
-    if name == "data-efficiency":
-        return DataEfficiencyConfig(grid=(500, 1_000, 2_000), demos_per_instruction=3, bc_demos=(1, 3)) \
-            if quick else DataEfficiencyConfig()
-    if name == "instruction-swap":
-        if quick:
-            return InstructionSwapConfig(pretrain_steps={"masspoint": 2_000, "reacher": 2_000},
-                                         demos_per_instruction=3, adapt_demos=(1, 3),
-                                         ppo_adapt_grid=(500, 1_000))
-        return InstructionSwapConfig(pretrain_steps={"masspoint": 20_000, "reacher": 20_000})
-    if name == "action-swap":
-        if quick:
-            return ActionSwapConfig(pretrain_steps={"masspoint": 2_000, "reacher": 2_000},
-                                    grid=(500, 1_000, 2_000), demos_per_instruction=3, bc_demos=(1, 3))
-        return ActionSwapConfig(pretrain_steps={"masspoint": 20_000, "reacher": 20_000})
-    if name == "noise-ablation":
-        return NoiseAblationConfig(grid=(500, 1_000, 2_000), demos_per_instruction=3) if quick \
-            else NoiseAblationConfig()
-    raise ValueError(f"experiment must be one of {EXPERIMENTS}, got {name!r}")
-
-
-def methods_of(name: str) -> tuple:
-    """The methods an experiment compares."""
-    if name == "noise-ablation":
-        return tuple(f"ours-sigma{s}" for s in experiment_config(name, "full").sigmas)
-    return METHODS
-
-
 # -- the run functions ------------------------------------------------------------------
 
 def follower(profile: str):
     """A new follower with the profile's settings (the quick profile trains ``f_traj`` for fewer epochs)."""
-    from dataclasses import replace
+    from goalmap.follower import FollowerConfig, InstructionFollower
+    from goalmap.profiles import get_profile
 
-    from goalmap.follower import FollowerConfig, InstructionFollower, get_follow_budgets
-
-    cfg = FollowerConfig()
-    epochs = get_follow_budgets(profile).autoencoder_epochs
-    return InstructionFollower(replace(cfg, autoencoder=replace(cfg.autoencoder, epochs=epochs)))
+    return InstructionFollower(FollowerConfig(encoders=get_profile(profile).encoders))
 
 
 def _follower_curve(task, buffer, demos, grid, seed, profile):
@@ -185,7 +153,7 @@ def run_instruction_swap(task_name: str, method: str, seed: int, profile: str, c
 
     task = make_task(task_name)
     new_task = task.with_instructions("random-binary", seed=seed)  # 8-D codes, shuffled assignment
-    pre = cfg.pretrain_steps[task.arena]
+    pre = cfg.pretrain_steps
     if method == "ours":
         buffer = explore(task, pre, seed=seed)
         ours = follower(profile).fit(task, buffer, task.demonstrate(cfg.demos_per_instruction, seed), seed=seed)
@@ -215,7 +183,7 @@ def run_action_swap(task_name: str, method: str, seed: int, profile: str, cfg: A
     task = make_task(task_name)
     alt = task.with_action_space("alt")
     if method == "ours":
-        ours = follower(profile).fit(task, explore(task, cfg.pretrain_steps[task.arena], seed=seed),
+        ours = follower(profile).fit(task, explore(task, cfg.pretrain_steps, seed=seed),
                                      task.demonstrate(cfg.demos_per_instruction, seed), seed=seed)
         buffer = explore(alt, max(cfg.grid), seed=seed + 1)  # re-explore in the new action space only
         out = []
@@ -243,42 +211,42 @@ def run_noise_ablation(task_name: str, method: str, seed: int, profile: str, cfg
     return _follower_curve(task, buffer, demos, cfg.grid, seed, profile)
 
 
-RUNNERS = {
-    "data-efficiency": run_data_efficiency,
-    "instruction-swap": run_instruction_swap,
-    "action-swap": run_action_swap,
-    "noise-ablation": run_noise_ablation,
-}
+# -- the records ------------------------------------------------------------------------
 
+DATA_EFFICIENCY = register_experiment(Experiment(
+    name="data-efficiency", label="E1", title="Data efficiency", paper="paper Fig. 2",
+    x_label="environment steps (ours: GEP; PPO: training; BC: demonstrations)",
+    units={"bc": "demonstration steps"},
+    configs={"quick": DataEfficiencyConfig(grid=(500, 1_000, 2_000), demos_per_instruction=3, bc_demos=(1, 3)),
+             "full": DataEfficiencyConfig()},
+    methods=METHODS, runner=run_data_efficiency, chapter="notebooks/06_data_efficiency",
+))
 
-def config_dict(cfg) -> dict:
-    """A config dataclass as a JSON-able dict."""
-    return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(cfg).items()}
+INSTRUCTION_SWAP = register_experiment(Experiment(
+    name="instruction-swap", label="E2", title="Unfamiliar instruction set", paper="paper Fig. 3",
+    x_label="adaptation steps (ours, BC: new demonstrations; PPO: training)",
+    units={"ours": "new demonstration steps", "bc": "new demonstration steps", "ppo": "further environment steps"},
+    configs={"quick": InstructionSwapConfig(pretrain_steps=2_000, demos_per_instruction=3, adapt_demos=(1, 3),
+                                            ppo_adapt_grid=(500, 1_000)),
+             "full": InstructionSwapConfig(pretrain_steps=20_000)},
+    methods=METHODS, runner=run_instruction_swap, chapter="notebooks/07_instruction_swap",
+))
 
+ACTION_SWAP = register_experiment(Experiment(
+    name="action-swap", label="E3", title="New action space", paper="paper Fig. 4",
+    x_label="environment steps in the new action space",
+    units={"bc": "demonstration steps"},
+    configs={"quick": ActionSwapConfig(pretrain_steps=2_000, grid=(500, 1_000, 2_000), demos_per_instruction=3,
+                                       bc_demos=(1, 3)),
+             "full": ActionSwapConfig(pretrain_steps=20_000)},
+    methods=METHODS, runner=run_action_swap, chapter="notebooks/08_action_swap",
+))
 
-def execute(run) -> list:
-    """Run one :class:`~goalmap.experiments.runner.Run` (the sweep's worker function)."""
-    import torch
-
-    torch.set_num_threads(1)  # one run per core
-    cls = type(experiment_config(run.experiment, run.profile))
-    cfg = cls(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in run.config.items()})
-    return RUNNERS[run.experiment](run.task, run.method, run.seed, run.profile, cfg)
-
-
-def plan_runs(name: str, profile: str, *, tasks=None, methods=None, seeds=None) -> list:
-    """Every run of experiment ``name`` on ``profile`` (optionally narrowed)."""
-    from goalmap.experiments.runner import Run
-    from goalmap.profiles import get_profile
-
-    cfg = experiment_config(name, profile)
-    tasks = tuple(tasks or TASK_NAMES)
-    methods = tuple(methods or methods_of(name))
-    seeds = tuple(get_profile(profile).seeds if seeds is None else seeds)
-    for t in tasks:
-        if t not in TASK_NAMES:
-            raise ValueError(f"task must be one of {TASK_NAMES}, got {t!r}")
-    for m in methods:
-        if m not in methods_of(name):
-            raise ValueError(f"method must be one of {methods_of(name)} for {name}, got {m!r}")
-    return [Run(name, t, m, int(s), profile, config_dict(cfg)) for t in tasks for m in methods for s in seeds]
+NOISE_ABLATION = register_experiment(Experiment(
+    name="noise-ablation", label="E4", title="GEP noise ablation", paper="paper section 4.5",
+    x_label="GEP environment steps",
+    configs={"quick": NoiseAblationConfig(grid=(500, 1_000, 2_000), demos_per_instruction=3),
+             "full": NoiseAblationConfig()},
+    methods=tuple(f"ours-sigma{s}" for s in NoiseAblationConfig().sigmas),
+    runner=run_noise_ablation, chapter="notebooks/09_noise_ablation",
+))

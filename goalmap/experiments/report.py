@@ -21,12 +21,15 @@ from pathlib import Path
 
 import numpy as np
 
+from goalmap.experiments.registry import experiment_names, get_experiment
+from goalmap.experiments.runner import plan_runs
 from goalmap.experiments.summary import (
     group,
     mean_curve,
     steps_to_threshold,
     thresholds,
 )
+from goalmap.tables import markdown_table
 
 #: The paper's claims, by number: (experiment, words).
 CLAIMS = {
@@ -103,10 +106,9 @@ def load_full_results(results_dir) -> tuple[dict, dict]:
     others.
     """
     from goalmap.experiments import load_results_file
-    from goalmap.experiments.definitions import EXPERIMENTS, plan_runs
 
     records, missing = {}, {}
-    for name in EXPERIMENTS:
+    for name in experiment_names():
         records[name], missing[name] = [], []
         for key, runs in group_runs(plan_runs(name, "full")).items():
             paths = [r.path(results_dir) for r in runs]
@@ -244,7 +246,7 @@ def verdicts(results_dir) -> list[Verdict]:
     out = []
     for n, (exp, text) in CLAIMS.items():
         curves = _curves(records[exp])
-        units = {m: f" {u}" for m, u in X_UNITS[exp].items()}
+        units = {m: f" {u}" for m, u in get_experiment(exp).units.items()}
         if n in (1, 3, 4):
             checks = _quicker_checks(curves, ("ppo", "bc"), units)
         elif n == 2:
@@ -263,8 +265,6 @@ def verdict_markdown(results_dir, verdicts_: list | None = None) -> str:
 
     ``verdicts_``: :func:`verdicts` of ``results_dir`` if already computed (else computed here).
     """
-    from goalmap.plots import markdown_table
-
     rows = []
     for v in verdicts_ or verdicts(results_dir):
         passed = sum(c.passed for c in v.checks)
@@ -277,8 +277,6 @@ def verdict_markdown(results_dir, verdicts_: list | None = None) -> str:
 
 def checks_markdown(results_dir, number: int, verdicts_: list | None = None) -> str:
     """The checks of claim ``number``, one row each, with their numbers (``verdicts_`` as above)."""
-    from goalmap.plots import markdown_table
-
     v = next(v for v in verdicts_ or verdicts(results_dir) if v.number == number)
     if not v.checks:
         return "*No complete full-profile results for this claim yet.*"
@@ -287,39 +285,26 @@ def checks_markdown(results_dir, number: int, verdicts_: list | None = None) -> 
     return markdown_table(header, rows)
 
 
-#: The x axis of each experiment's steps to threshold, per method (default: environment steps).
-X_UNITS = {
-    "data-efficiency": {"bc": "demonstration steps"},
-    "instruction-swap": {"ours": "new demonstration steps", "bc": "new demonstration steps",
-                         "ppo": "further environment steps"},
-    "action-swap": {"bc": "demonstration steps"},
-    "noise-ablation": {},
-}
-
-
 def steps_data(results_dir) -> list[dict]:
     """Steps to the threshold of every planned (experiment, task, method) of the full profile.
 
     One dict per row: ``experiment``, ``task``, ``method``, ``steps`` (the
     first budget at which the mean score over seeds is at or below the task's
     threshold, ``None`` if never), ``budget`` (the largest budget),
-    ``final`` (the mean score there), ``unit`` (:data:`X_UNITS`) and
+    ``final`` (the mean score there), ``unit`` (the experiment's, :meth:`Experiment.unit`) and
     ``runs`` / ``planned`` (results present of those planned; ``steps``,
     ``budget`` and ``final`` are ``None`` unless all are present).
     """
-    from goalmap.experiments.definitions import EXPERIMENTS, methods_of
-    from goalmap.tasks import TASK_NAMES
-
     records, missing = load_full_results(Path(results_dir))
     thr = thresholds()
     out = []
-    for exp in EXPERIMENTS:
+    for exp in experiment_names():
         curves = _curves(records[exp])
         absent = {(t, m): (p, n) for t, m, p, n in missing[exp]}
-        for task in TASK_NAMES:
-            for m in methods_of(exp):
+        for task in get_experiment(exp).task_names():
+            for m in get_experiment(exp).methods:
                 row = {"experiment": exp, "task": task, "method": m,
-                       "unit": X_UNITS[exp].get(m, "environment steps"),
+                       "unit": get_experiment(exp).unit(m),
                        "steps": None, "budget": None, "final": None}
                 if (task, m) in curves:
                     c = curves[task, m]
@@ -335,20 +320,15 @@ def steps_markdown(results_dir, experiment: str, data: list | None = None) -> st
     """Steps to the success threshold of every (task, method) of ``experiment``: one row per task.
 
     Each cell is the first budget at which the mean score over seeds is at
-    or below the task's threshold, in the units of :data:`X_UNITS`; "not
+    or below the task's threshold, in the units of the experiment's record; "not
     reached" gives the largest budget and the final mean score instead.
     """
-    from goalmap.experiments.definitions import EXPERIMENTS, methods_of
-    from goalmap.plots import markdown_table
-    from goalmap.tasks import TASK_NAMES
-
-    if experiment not in EXPERIMENTS:
-        raise ValueError(f"experiment must be one of {EXPERIMENTS}, got {experiment!r}")
+    exp = get_experiment(experiment)
     rows_by = {(r["task"], r["method"]): r for r in (data or steps_data(results_dir))
                if r["experiment"] == experiment}
-    methods = methods_of(experiment)
+    methods = exp.methods
     rows = []
-    for task in TASK_NAMES:
+    for task in exp.task_names():
         cells = [task]
         for m in methods:
             r = rows_by[task, m]
@@ -359,7 +339,7 @@ def steps_markdown(results_dir, experiment: str, data: list | None = None) -> st
             else:
                 cells.append(f"{r['steps']:,}")
         rows.append(cells)
-    header = ["task", *(f"{m} ({X_UNITS[experiment].get(m, 'environment steps')})" for m in methods)]
+    header = ["task", *(f"{m} ({exp.unit(m)})" for m in methods)]
     return markdown_table(header, rows)
 
 

@@ -17,6 +17,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable
 
+from goalmap.experiments.registry import config_dict, config_from_dict, get_experiment
 from goalmap.io import write_json_atomic
 
 #: Keys every results file holds (the schema checked by :func:`validate_result`).
@@ -84,7 +85,7 @@ def load_results(results_dir, experiment: str | None = None) -> list[dict]:
 
 
 def _execute(run: Run, fn: Callable[[Run], list], results_dir: str) -> str:
-    from goalmap import __version__
+    from goalmap.version import __version__
 
     t0 = time.perf_counter()
     curve = fn(run)
@@ -121,3 +122,31 @@ def run_sweep(runs: list[Run], fn: Callable[[Run], list], *, results_dir="result
                 bar.update()
     bar.close()
     return [r.path(results_dir) for r in runs]
+
+
+def plan_runs(name: str, profile: str, *, tasks=None, methods=None, seeds=None) -> list[Run]:
+    """Every run of experiment ``name`` on ``profile`` (optionally narrowed to some tasks, methods, seeds)."""
+    from goalmap.profiles import get_profile
+
+    exp = get_experiment(name)
+    cfg = exp.config(profile)
+    tasks = tuple(tasks or exp.task_names())
+    methods = tuple(methods or exp.methods)
+    seeds = tuple(get_profile(profile).seeds if seeds is None else seeds)
+    for t in tasks:
+        if t not in exp.task_names():
+            raise ValueError(f"task must be one of {exp.task_names()}, got {t!r}")
+    for m in methods:
+        if m not in exp.methods:
+            raise ValueError(f"method must be one of {exp.methods} for {name}, got {m!r}")
+    return [Run(name, t, m, int(s), profile, config_dict(cfg)) for t in tasks for m in methods for s in seeds]
+
+
+def execute(run: Run) -> list:
+    """Run one :class:`Run` with its experiment's runner (the sweep's worker function)."""
+    import torch
+
+    torch.set_num_threads(1)  # one run per core
+    exp = get_experiment(run.experiment)
+    cfg = config_from_dict(type(exp.config(run.profile)), run.config)
+    return exp.runner(run.task, run.method, run.seed, run.profile, cfg)

@@ -68,15 +68,15 @@ def threshold_table(records: list[dict], thresholds: dict, x: str = "steps") -> 
 
 
 def thresholds() -> dict:
-    """Success threshold of every task name."""
-    from goalmap.tasks import SUCCESS_THRESHOLD, TASK_NAMES
+    """Success threshold of every registered task name."""
+    from goalmap.envs import get_environment, task_names
 
-    return {name: SUCCESS_THRESHOLD[name.split("-")[0]] for name in TASK_NAMES}
+    return {name: get_environment(name.split("-")[0]).success_threshold for name in task_names()}
 
 
 def threshold_markdown(records: list[dict], x_unit: str = "steps") -> str:
     """The steps-to-threshold table of ``records`` as Markdown, one row per (task, method)."""
-    from goalmap.plots import markdown_table
+    from goalmap.tables import markdown_table
 
     rows = []
     for r in threshold_table(records, thresholds()):

@@ -1,0 +1,69 @@
+"""Where a follower's score comes from: what the buffer could give, and what other choices would pick.
+
+The book's chapter 4 compares the follower's choice of policy with
+references computed here: the best entry of the buffer for every
+instruction by the task's own metric (:func:`buffer_scores`, a ceiling of
+any search over that buffer), and the entries that simpler rules would pick
+(:func:`reference_picks`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from goalmap.buffer import Buffer
+
+
+def buffer_scores(task, buffer: Buffer) -> np.ndarray:
+    """``(n_instructions, len(buffer))``: the metric of every buffer entry for every instruction.
+
+    Its row minimum is the best any policy of the buffer can do for that
+    instruction, the ceiling of every goal search over this buffer.
+    """
+    tr = buffer.trajectories()
+    return np.stack([task.score(tr, np.full(len(tr), k)) for k in range(task.n_instructions)])
+
+
+def embedding_distances(follower, task, demos) -> np.ndarray:
+    """``(n_instructions, len(buffer))``: the median over each instruction's demos of Eq. (2).
+
+    ``||f(tau_c) - f(tau_g)||`` for every buffer entry: what ``Dist_phi(c, g)``
+    regresses, per instruction (the L1 loss of Eq. 3 fits the median).
+    """
+    demo_tr, idx = follower._demo_trajectories(task, demos)
+    hd = follower.encoder.encode(demo_tr)
+    hb = follower.encoder.encode(follower.buffer.trajectories())
+    out = np.empty((task.n_instructions, len(hb)))
+    for k in range(task.n_instructions):
+        out[k] = np.median(np.linalg.norm(hd[idx == k][:, None, :] - hb[None], axis=-1), axis=0)
+    return out
+
+
+def reference_picks(follower, task, demos) -> dict:
+    """The buffer entry (index, per instruction) that each simpler rule picks for ``task``'s instructions.
+
+    - ``"exact Eq. (2)"``: the entry of least median latent distance to the
+      instruction's demonstrations (:func:`embedding_distances`), no ``Dist_phi``;
+    - ``"nearest to the demos' goal"``: the entry whose goal is nearest the
+      median goal of the instruction's demonstrations;
+    - ``"nearest to (w, t)"`` (trajectory tasks): the entry whose goal
+      ``(o_mid, o_T)`` is nearest (waypoint, target);
+    - ``"best in the buffer"``: the entry of least metric (an oracle).
+    """
+    n, buffer = task.n_instructions, follower.buffer
+    picks = {"exact Eq. (2)": embedding_distances(follower, task, demos).argmin(axis=1)}
+    demo_goals = task.goals(demos)
+    median_goal = np.stack([np.median(demo_goals[demos.instruction_indices == k], axis=0) for k in range(n)])
+    picks["nearest to the demos' goal"] = buffer.nearest(median_goal)[1][:, 0]
+    way, tgt = task.instruction_points(np.arange(n))
+    if not np.isnan(way).any():
+        picks["nearest to (w, t)"] = buffer.nearest(np.concatenate([way, tgt], axis=1))[1][:, 0]
+    picks["best in the buffer"] = buffer_scores(task, buffer).argmin(axis=1)
+    return picks
+
+
+def reference_scores(follower, task, demos) -> dict:
+    """``{rule: (n_instructions,) scores}`` of :func:`reference_picks`, by the task's metric."""
+    scores = buffer_scores(task, follower.buffer)
+    rows = np.arange(task.n_instructions)
+    return {rule: scores[rows, idx] for rule, idx in reference_picks(follower, task, demos).items()}

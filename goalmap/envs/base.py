@@ -1,0 +1,176 @@
+"""What the rest of goalmap knows about an environment: one record per arena, in one registry.
+
+An arena (MassPoint, Reacher, or one of yours) is a Gymnasium environment
+class for each kind of task (``"goal"``: reach a target; ``"traj"``: pass a
+waypoint, then reach a target) plus an :class:`Environment` record: its
+bounds and default layout, its success threshold, how to roll out a
+population of controllers at once, how a scripted demonstrator steers in it,
+how to draw it, and its budgets per profile. Register the record with
+:func:`register_environment`; ``make_task(f"{name}-goal")`` then works, and
+so do exploration, the follower, the baselines, the experiments and the
+figures. Nothing outside ``goalmap.envs`` branches on an arena's name.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+from gymnasium.envs.registration import register, registry
+
+KINDS = ("goal", "traj")
+"""The two kinds of task: reach a target, or pass a waypoint and then reach a target."""
+ACTION_SPACES = ("default", "alt")
+"""Every arena has its default action space and a new one (``"alt"``, experiment E3)."""
+
+
+def check_action(action, act_dim: int) -> np.ndarray:
+    """Validate one action: a finite array of shape ``(act_dim,)``; return it clipped to [-1, 1]."""
+    a = np.asarray(action, dtype=np.float64)
+    if a.shape != (act_dim,):
+        raise ValueError(f"action must have shape ({act_dim},), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"action must be finite, got {a.tolist()}")
+    return np.clip(a, -1.0, 1.0)
+
+
+@dataclass(frozen=True)
+class DemoConfig:
+    """How imperfect a scripted demonstrator is (ours)."""
+
+    action_noise: float = 0.1
+    """Standard deviation of Gaussian noise added to each action (before clipping)."""
+    waypoint_jitter: float = 0.03
+    """Half-width of uniform noise on the aimed-at waypoint, in arena units."""
+    target_jitter: float = 0.0
+    """Half-width of uniform noise on the aimed-at target."""
+    switch_radius: float = 0.05
+    """The waypoint counts as passed once the agent is this close to the aimed point."""
+
+
+@dataclass(frozen=True)
+class Budgets:
+    """The budgets of one arena on one profile (environment steps; ours)."""
+
+    explore_steps: dict
+    """GEP budget of the chapters' exploration runs (chapters 2 to 4), per kind of task."""
+    curve_steps: int
+    """GEP budget of chapter 2's exploration curves (GEP against random, the noise, the phase)."""
+    ppo_steps: int
+    """PPO training budget of chapter 5's learning curves (goal task)."""
+
+
+@dataclass(frozen=True)
+class Environment:
+    """Everything the library needs to know about one arena (see the module docstring)."""
+
+    name: str
+    """Short lower-case name: the first half of the task names (``masspoint`` in ``masspoint-goal``)."""
+    env_ids: dict
+    """Gymnasium id per kind of task (``"goal"``, ``"traj"``), registered by :func:`register_environment`."""
+    entry_points: dict
+    """The environment class per kind (a class or a ``"module:Class"`` string), as Gymnasium registers it."""
+    half_width: float
+    """Observations lie in ``[-half_width, half_width]^2``: the goal and observation bounds."""
+    start: tuple
+    """The observation at the start of an episode (without start noise)."""
+    touch_radius: float
+    """Default touch radius of a target: closer than this ends the episode."""
+    default_targets: np.ndarray
+    """``(k, 2)`` default target positions."""
+    default_waypoints: np.ndarray
+    """``(m, 2)`` default waypoint positions (trajectory task)."""
+    success_threshold: float
+    """An instruction is followed when the metric is at most this (``eps``; ours)."""
+    obs_scale: float
+    """Multiplier of the observations fed to controllers, so that they span about ``[-1, 1]`` (ours)."""
+    rollout: Callable
+    """``rollout(cfg, targets, policy, params, rng) -> (obs, lengths)``: a population at once, batched;
+    ``cfg`` is the environment's own config (``env.unwrapped.cfg``)."""
+    demonstrator: Callable
+    """``demonstrator(env, kind, waypoint, target) -> act``, with ``act(env, aim, t) -> action``:
+    how a scripted demonstrator steers in the unwrapped ``env`` towards ``aim`` at step ``t``."""
+    demo_config: DemoConfig
+    """How imperfect the arena's demonstrator is."""
+    draw: Callable
+    """``draw(ax, cfg) -> start``: the arena's fixed parts (walls, the arm) into a Matplotlib axis;
+    returns the start position. Targets, waypoints and instructions are drawn by
+    :func:`goalmap.envs.drawing.draw_arena`."""
+    ticks: tuple
+    """Axis ticks of the arena figures."""
+    margin: float
+    """Room around the arena in its figures, as a fraction of ``half_width``."""
+    budgets: dict
+    """:class:`Budgets` per profile name (``"quick"``, ``"full"``)."""
+    disc: bool = False
+    """Whether the reachable observations fill the disc of radius ``half_width`` (an arm's reach)
+    rather than the whole square; figures blank what lies outside."""
+    ppo: dict = field(default_factory=dict)
+    """PPO hyperparameters for this arena (``goalmap.baselines.ppo.PPOConfig`` fields; empty:
+    Stable-Baselines3's defaults), with ``source`` saying where they come from."""
+    description: str = ""
+    """One line for tables: what the arena is."""
+
+    @property
+    def limits(self) -> tuple[float, float]:
+        """The ``(low, high)`` axis limits that show the whole arena."""
+        return -(1 + self.margin) * self.half_width, (1 + self.margin) * self.half_width
+
+    @property
+    def task_names(self) -> tuple:
+        """The names of this arena's tasks: ``<name>-goal``, ``<name>-traj``."""
+        return tuple(f"{self.name}-{kind}" for kind in self.env_ids)
+
+
+_REGISTRY: dict[str, Environment] = {}
+
+
+def register_environment(env: Environment, *, replace: bool = False) -> Environment:
+    """Add ``env`` to the registry and its classes to Gymnasium; return it.
+
+    ``replace=True`` lets a record of the same name be registered again (a
+    notebook re-run); otherwise a second record of one name is an error.
+    """
+    if not isinstance(env, Environment):
+        raise TypeError(f"env must be a goalmap.envs.Environment, got {type(env).__name__}")
+    if not env.name or "-" in env.name or env.name != env.name.lower():
+        raise ValueError(f"an environment's name must be lower case without '-', got {env.name!r}")
+    if set(env.env_ids) - set(KINDS) or not env.env_ids or set(env.env_ids) != set(env.entry_points):
+        raise ValueError(f"env_ids and entry_points must have the same keys among {KINDS}, got "
+                         f"{sorted(env.env_ids)} and {sorted(env.entry_points)}")
+    if env.name in _REGISTRY and not replace and _REGISTRY[env.name] is not env:
+        raise ValueError(f"an environment named {env.name!r} is already registered")
+    for kind, env_id in env.env_ids.items():
+        if env_id in registry and replace:
+            del registry[env_id]
+        if env_id not in registry:
+            # The environments end their own episodes (step limit included): no TimeLimit wrapper.
+            register(id=env_id, entry_point=env.entry_points[kind], max_episode_steps=None)
+    _REGISTRY[env.name] = env
+    return env
+
+
+def unregister_environment(name: str) -> Environment:
+    """Remove the environment ``name`` from the registry and its ids from Gymnasium; returns its record."""
+    env = get_environment(name)
+    for env_id in env.env_ids.values():
+        registry.pop(env_id, None)
+    return _REGISTRY.pop(name)
+
+
+def get_environment(name: str) -> Environment:
+    """The registered environment ``name`` (an arena name such as ``masspoint``)."""
+    if name not in _REGISTRY:
+        raise ValueError(f"environment must be one of {tuple(_REGISTRY)}, got {name!r}")
+    return _REGISTRY[name]
+
+
+def environment_names() -> tuple:
+    """The names of the registered environments, in registration order."""
+    return tuple(_REGISTRY)
+
+
+def task_names() -> tuple:
+    """Every task name of every registered environment, environment by environment."""
+    return tuple(t for env in _REGISTRY.values() for t in env.task_names)

@@ -1,0 +1,65 @@
+"""The cells the experiment chapters share (chapters 6 to 9): each chapter keeps its prose and analysis.
+
+Every function takes the experiment's name and returns what the cell shows:
+
+- :func:`show_config`: the profile the book is built with and the experiment's config on it;
+- :func:`full_figure`: the figure of the committed full-profile results (or, while some are
+  missing, the table of what is there);
+- :func:`steps_table`: steps to the success threshold of every task and method;
+- :func:`quick_run`: on the quick profile, the experiment run live (its figure and table).
+
+Figures are written under the project's ``_build/figures/``, wherever the
+notebook runs.
+"""
+
+from __future__ import annotations
+
+from IPython.display import Markdown
+
+from goalmap.experiments import PROJECT_ROOT, full_results, get_experiment, results_for, thresholds
+from goalmap.experiments import report
+from goalmap.experiments.summary import threshold_markdown
+from goalmap.plots import figure_experiment
+from goalmap.profiles import get_profile
+
+FIGURES = PROJECT_ROOT / "_build" / "figures"
+"""Where the chapters' figures are written (PNG and SVG)."""
+RESULTS = PROJECT_ROOT / "results"
+"""The committed full-profile results."""
+
+
+def show_config(name: str) -> str:
+    """Print the profile and the experiment's config on it; returns the profile's name."""
+    profile = get_profile().name
+    exp = get_experiment(name)
+    print(f"profile: {profile}")
+    print(f"{exp.label} {exp.name}: {exp.config(profile)}")
+    return profile
+
+
+def full_figure(name: str):
+    """The figure of the committed full results of ``name``, or the table of what is there so far."""
+    full = full_results(name)
+    if full is None:
+        print("The full-profile results are not all committed yet:")
+        return steps_table(name)
+    print(f"{len(full)} runs (full profile, results/{name})")
+    return figure_experiment(full, name, thresholds(), save_to=FIGURES / name)
+
+
+def steps_table(name: str) -> Markdown:
+    """Steps to the threshold of every (task, method) of ``name``'s full results, as Markdown."""
+    return Markdown(report.steps_markdown(RESULTS, name))
+
+
+def quick_run(name: str):
+    """On the quick profile, run ``name`` live (cached per version of the code) and show it; else a note."""
+    if get_profile().name != "quick":
+        print("Full profile: see the figure above.")
+        return None
+    records, where = results_for(name, progress=False)
+    print(f"{len(records)} runs ({where})")
+    from IPython.display import display
+
+    display(figure_experiment(records, name, thresholds(), save_to=FIGURES / f"{name}-quick"))
+    return Markdown(threshold_markdown(records, x_unit="steps"))

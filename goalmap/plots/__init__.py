@@ -1,0 +1,58 @@
+"""Figures of the book, by topic; every name is re-exported here (``goalmap.plots.draw_arena``).
+
+Every drawing function takes a Matplotlib ``ax`` (or an array of axes) and
+draws into it; nothing here imports ``pyplot``, so the package works on any
+backend, headless included. The notebooks make the figures
+(``plt.subplots``) and call these functions.
+
+- :mod:`~goalmap.plots.style`: one colour and one label per method
+  (:data:`METHOD_COLORS`, :func:`method_label`), instruction colours, saving.
+- :mod:`~goalmap.plots.arenas`: arenas (drawn by :mod:`goalmap.envs.drawing`),
+  trajectories, instruction panels, the metrics (chapter 1).
+- :mod:`~goalmap.plots.exploration`: goals and exploration curves (chapter 2).
+- :mod:`~goalmap.plots.follower`: heat maps, CEM, reconstructions, followed
+  instructions (chapters 3 and 4).
+- :mod:`~goalmap.plots.experiments`: the experiments' figures (chapters 6 to 9).
+"""
+
+from goalmap.plots.arenas import (
+    arena_limits,
+    draw_arena,
+    draw_goal_metric,
+    draw_instruction_panels,
+    draw_traj_metric,
+    draw_trajectories,
+    render_arena_rgb,
+    short_meaning,
+)
+from goalmap.plots.experiments import draw_experiment_panel, figure_experiment, figure_steps_to_threshold
+from goalmap.plots.exploration import draw_exploration_snapshots, draw_goals, draw_seed_curve, goal_positions
+from goalmap.plots.follower import (
+    draw_cem_iterations,
+    draw_followed,
+    draw_heatmap,
+    draw_reconstructions,
+    draw_score_bars,
+    draw_training_curves,
+    goal_grid,
+)
+from goalmap.plots.style import (
+    ARENA_COLORS,
+    METHOD_COLORS,
+    METHOD_LABELS,
+    VARIANT_COLORS,
+    instruction_colors,
+    method_color,
+    method_label,
+    save_figure,
+)
+from goalmap.tables import markdown_table
+
+__all__ = [
+    "ARENA_COLORS", "METHOD_COLORS", "METHOD_LABELS", "VARIANT_COLORS", "arena_limits", "draw_arena", "draw_cem_iterations",
+    "draw_experiment_panel", "draw_exploration_snapshots", "draw_followed", "draw_goal_metric", "draw_goals",
+    "draw_heatmap", "draw_instruction_panels", "draw_reconstructions", "draw_score_bars", "draw_seed_curve",
+    "draw_traj_metric", "draw_trajectories", "draw_training_curves", "figure_experiment",
+    "figure_steps_to_threshold", "goal_grid", "goal_positions", "instruction_colors", "markdown_table",
+    "method_color", "method_label", "render_arena_rgb", "save_figure", "short_meaning",
+]

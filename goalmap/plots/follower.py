@@ -1,0 +1,180 @@
+"""Chapters 3 and 4: the encoders, ``Dist_phi`` over the arena, CEM step by step, and the instructions
+followed (also the figure of ``goalmap follow``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from goalmap.envs.drawing import draw_arena, instruction_colors, layout
+from goalmap.plots.arenas import draw_instruction_panels, draw_trajectories, short_meaning
+from goalmap.plots.exploration import goal_positions
+from goalmap.trajectories import Trajectories
+
+__all__ = ["draw_cem_iterations", "draw_followed", "draw_heatmap", "draw_reconstructions", "draw_score_bars",
+           "draw_training_curves", "goal_grid"]
+
+
+def goal_grid(task, resolution: int = 61, *, o_mid=None):
+    """A grid of goals over the arena for heat maps: ``(xs, ys, goals)``.
+
+    ``goals`` is ``(resolution**2, goal_dim)``, row-major over ``(ys, xs)``.
+    A goal task's goal is the position; for a trajectory task the grid spans
+    ``o_T`` and ``o_mid`` is held at the given ``(2,)`` point (for instance
+    the instruction's waypoint).
+    """
+    if isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)) or resolution < 2:
+        raise ValueError(f"resolution must be an int >= 2, got {resolution!r}")
+    low, high = (np.asarray(b, dtype=np.float64) for b in task.goal_bounds)
+    xs = np.linspace(low[-2], high[-2], resolution)
+    ys = np.linspace(low[-1], high[-1], resolution)
+    xy = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
+    if task.goal_dim == 2:
+        return xs, ys, xy
+    if o_mid is None:
+        raise ValueError(f"task {task.name!r} has {task.goal_dim}-D goals (o_mid, o_T): give o_mid")
+    o_mid = np.asarray(o_mid, dtype=np.float64)
+    if o_mid.shape != (2,):
+        raise ValueError(f"o_mid must be one (x, y) point, got shape {o_mid.shape}")
+    return xs, ys, np.concatenate([np.broadcast_to(o_mid, xy.shape), xy], axis=1)
+
+
+def draw_heatmap(ax, task, values, xs, ys, *, instruction=None, cmap="magma_r", vmin=None, vmax=None,
+                 reach_only=True):
+    """A heat map of ``values`` (``len(ys) * len(xs)``, as from :func:`goal_grid`) under the arena.
+
+    Cells outside an arena that is a disc (Reacher's reach, its record's
+    ``disc``) are blanked when ``reach_only``. ``instruction`` is highlighted as in :func:`draw_arena`.
+    Returns the mesh (``gid="heatmap"``).
+    """
+    values = np.asarray(values, dtype=np.float64)
+    if values.size != len(xs) * len(ys):
+        raise ValueError(f"values must hold len(ys) * len(xs) = {len(xs) * len(ys)} cells, got {values.size}")
+    grid = values.reshape(len(ys), len(xs)).copy()
+    env = layout(task)[0]
+    if env.disc and reach_only:
+        X, Y = np.meshgrid(xs, ys)
+        grid[np.hypot(X, Y) > env.half_width] = np.nan
+    mesh = ax.pcolormesh(xs, ys, grid, cmap=cmap, vmin=vmin, vmax=vmax, shading="nearest", zorder=0,
+                         gid="heatmap", rasterized=True)
+    draw_arena(ax, task, instruction=instruction, labels=False, route=False)
+    return mesh
+
+
+def draw_cem_iterations(axes, task, result, *, row: int = 0, iterations=None, background=None):
+    """CEM (Algorithm 2) step by step for problem ``row`` of a recorded :class:`goalmap.cem.CEMResult`.
+
+    One panel per iteration in ``iterations`` (default: up to as many as
+    ``axes``, spread over the run): the samples (grey), the elites (the
+    instruction's colour) and the refitted mean (a cross). Goals of more
+    than two dimensions are drawn by their final-position half.
+    ``background`` is ``(xs, ys, values)`` for a heat map under every panel.
+    Returns the panels used.
+    """
+    hist = result.history
+    if hist is None:
+        raise ValueError("result has no history: run cem(..., record=True)")
+    axes = np.asarray(axes, dtype=object).ravel()
+    n_it = len(hist["samples"])
+    if iterations is None:
+        iterations = np.unique(np.linspace(0, n_it - 1, min(len(axes), n_it)).round().astype(int))
+    iterations = [int(t) for t in iterations]
+    if len(axes) < len(iterations) or any(not 0 <= t < n_it for t in iterations):
+        raise ValueError(f"need one axis per iteration, each in [0, {n_it})")
+    color = instruction_colors(max(task.n_instructions, row + 1))[row]
+    for ax, t in zip(axes, iterations):
+        if background is not None:
+            draw_heatmap(ax, task, background[2], background[0], background[1])
+        else:
+            draw_arena(ax, task, labels=False)
+        X = goal_positions(hist["samples"][t][row])
+        E = goal_positions(hist["elites"][t][row])
+        mu = goal_positions(hist["mu"][t][row][None])[0]
+        ax.scatter(X[:, 0], X[:, 1], s=4, color="0.55", alpha=0.6, linewidths=0, zorder=4, gid="samples")
+        ax.scatter(E[:, 0], E[:, 1], s=10, color=color, linewidths=0, zorder=5, gid="elites")
+        ax.plot([mu[0]], [mu[1]], "x", color="black", ms=7, mew=2, zorder=6, gid="mu")
+        sigma = float(np.max(hist["sigma"][t][row]))
+        ax.set_title(f"iteration {t + 1}: max sigma {sigma:.3g}", fontsize=8)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    for ax in axes[len(iterations):]:
+        ax.set_axis_off()
+    return list(axes[: len(iterations)])
+
+
+def draw_reconstructions(ax, task, trajectories, reconstructions, *, colors=None):
+    """Trajectories (solid) and their autoencoder reconstructions (dashed), over the arena.
+
+    ``reconstructions`` is ``(n, T + 1, 2)`` (``TrajectoryEncoder.reconstruct``);
+    both are drawn over each row's valid steps. Returns ``ax``.
+    """
+    obs, lengths = np.asarray(trajectories.obs), np.asarray(trajectories.lengths)
+    rec = np.asarray(reconstructions)
+    if rec.shape != obs.shape:
+        raise ValueError(f"reconstructions must have the trajectories' shape {obs.shape}, got {rec.shape}")
+    colors = list(colors) if colors is not None else [f"C{i % 10}" for i in range(len(obs))]
+    draw_arena(ax, task, labels=False)
+    for i in range(len(obs)):
+        L = lengths[i] + 1
+        ax.plot(obs[i, :L, 0], obs[i, :L, 1], "-", color=colors[i], lw=1.4, alpha=0.9, zorder=3, gid="original")
+        ax.plot(rec[i, :L, 0], rec[i, :L, 1], "--", color=colors[i], lw=1.2, alpha=0.9, zorder=3,
+                gid="reconstruction")
+    return ax
+
+
+def draw_training_curves(ax, curves: dict, *, ylabel: str = "loss", log_y: bool = True):
+    """One line per ``label -> values`` (one value per epoch), e.g. training and held-out loss."""
+    lines = []
+    for label, values in curves.items():
+        values = np.asarray(values, dtype=np.float64)
+        (line,) = ax.plot(np.arange(1, len(values) + 1), values, label=label)
+        lines.append(line)
+    if log_y:
+        ax.set_yscale("log")
+    ax.set_xlabel("epoch")
+    ax.set_ylabel(ylabel)
+    ax.legend(frameon=False, fontsize=8)
+    return lines
+
+
+def draw_followed(axes, task, trajectories, scores, *, demos=None):
+    """Every instruction followed: one panel per instruction (see :func:`draw_instruction_panels`).
+
+    Row ``k`` of ``trajectories`` is the followed trajectory of instruction
+    ``k``, drawn in its colour, with ``scores[k]`` and whether it is a
+    success in the title; ``demos`` (optional) are drawn thin and grey
+    underneath. Returns the panels used.
+    """
+    scores = np.asarray(scores, dtype=np.float64)
+    n = task.n_instructions
+    if len(trajectories) != n or scores.shape != (n,):
+        raise ValueError(f"need one trajectory and one score per instruction ({n}), got "
+                         f"{len(trajectories)} and {scores.shape}")
+    panels = draw_instruction_panels(axes, task)
+    palette = instruction_colors(n)
+    ok = task.success(scores)
+    for k, ax in enumerate(panels):
+        if demos is not None:
+            rows = np.flatnonzero(np.asarray(demos.instruction_indices) == k)
+            shown = Trajectories(np.asarray(demos.obs)[rows], np.asarray(demos.lengths)[rows])
+            draw_trajectories(ax, shown, color="0.55", alpha=0.5, lw=0.7, end_marker=False)
+        draw_trajectories(ax, trajectories.subset(np.array([k])), color=palette[k], alpha=0.95, lw=1.8)
+        ax.set_title(f"{short_meaning(task, k)}: {scores[k]:.3f} {'ok' if ok[k] else 'miss'}", fontsize=8)
+    return panels
+
+
+def draw_score_bars(ax, task, scores: dict):
+    """Grouped bars: ``label -> (n_instructions,)`` scores per instruction, and the success threshold."""
+    n = task.n_instructions
+    width = 0.8 / max(1, len(scores))
+    bars = []
+    for i, (label, values) in enumerate(scores.items()):
+        values = np.asarray(values, dtype=np.float64)
+        if values.shape != (n,):
+            raise ValueError(f"scores[{label!r}] must have shape ({n},), got {values.shape}")
+        bars.append(ax.bar(np.arange(n) + (i - (len(scores) - 1) / 2) * width, values, width, label=label))
+    ax.axhline(task.success_threshold, color="0.3", ls="--", lw=1, label="success threshold")
+    ax.set_xticks(np.arange(n))
+    ax.set_xticklabels([short_meaning(task, k) for k in range(n)], rotation=45 if n > 5 else 0, fontsize=7)
+    ax.set_ylabel("score (lower is better)")
+    ax.legend(frameon=False, fontsize=7)
+    return bars

@@ -1,0 +1,47 @@
+"""The book's shared look: one colour and one label per method, used by every figure, and how figures are saved."""
+
+from __future__ import annotations
+
+from goalmap.envs.drawing import ARENA_COLORS, instruction_colors
+
+__all__ = ["ARENA_COLORS", "METHOD_COLORS", "METHOD_LABELS", "VARIANT_COLORS", "instruction_colors", "method_color", "method_label",
+           "save_figure"]
+
+#: One colour per method, the same in every figure of the book (tab10 entries).
+METHOD_COLORS = {
+    "ours": "#1f77b4",  # tab:blue
+    "ppo": "#ff7f0e",  # tab:orange
+    "bc": "#2ca02c",  # tab:green
+    "random": "#7f7f7f",  # tab:gray
+}
+#: Variants of a method in shades of its colour (the noise levels of ours; 0.1 is ours' default).
+VARIANT_COLORS = {"ours-sigma0.01": "#9ecae1", "ours-sigma0.1": "#1f77b4", "ours-sigma0.5": "#08306b"}
+
+#: One label per method, the same in every figure and table of the book.
+METHOD_LABELS = {"ours": "ours", "ppo": "PPO", "bc": "BC", "random": "random"}
+
+
+def method_color(method: str):
+    """The colour of a method (:data:`METHOD_COLORS`, :data:`VARIANT_COLORS`; another variant ``ours-...``
+    takes ours')."""
+    return VARIANT_COLORS.get(method) or METHOD_COLORS.get(method.split("-")[0], "#7f7f7f")
+
+
+def method_label(method: str) -> str:
+    """``ours-sigma0.5`` -> ``ours, sigma = 0.5``; ``ppo`` -> ``PPO`` (:data:`METHOD_LABELS`)."""
+    if method.startswith("ours-sigma"):
+        return "ours, $\\sigma$ = " + method.removeprefix("ours-sigma")
+    return METHOD_LABELS.get(method, method)
+
+
+def save_figure(fig, save_to=None):
+    """Write ``fig`` to ``save_to`` + ``.png`` and ``.svg`` (``save_to`` a path without suffix; ``None``:
+    nothing) and return it."""
+    if save_to is not None:
+        from pathlib import Path
+
+        save_to = Path(save_to)
+        save_to.parent.mkdir(parents=True, exist_ok=True)
+        for suffix in (".png", ".svg"):
+            fig.savefig(save_to.with_suffix(suffix), dpi=120)
+    return fig

@@ -1,0 +1,46 @@
+"""The results do not drift: today's code gives the same curves as the code that made the references.
+
+- Every quick-profile run of the four experiments (96 runs) gives, bit for
+  bit, the curves of ``tests/data/quick_curves.json``. The runs go to the
+  book's cache of live quick results (``results_for``), which the experiment
+  chapters then read instead of running them again.
+- A few committed full-profile runs, one per experiment (the cheapest of
+  ours, or of BC), rerun to the curves committed in ``results/``.
+"""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from goalmap.experiments import PROJECT_ROOT, execute, experiment_names, load_results_file, plan_runs, results_for
+
+REFERENCE = json.loads((Path(__file__).parent / "data" / "quick_curves.json").read_text())["curves"]
+
+#: One committed full run per experiment: (experiment, task, method, seed).
+FULL_RUNS = [
+    ("data-efficiency", "reacher-goal", "bc", 4),
+    ("instruction-swap", "reacher-goal", "bc", 3),
+    ("action-swap", "masspoint-goal", "ours", 2),
+    ("noise-ablation", "masspoint-goal", "ours-sigma0.01", 0),
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["data-efficiency", "instruction-swap", "action-swap", "noise-ablation"])
+def test_quick_runs_give_the_reference_curves_bit_for_bit(name):
+    assert name in experiment_names()
+    records, _ = results_for(name, profile="quick", progress=False)
+    assert len(records) == sum(k.startswith(f"{name}/") for k in REFERENCE)
+    for r in records:
+        key = f"{r['experiment']}/{r['task']}/{r['method']}/s{r['seed']}"
+        assert r["curve"] == REFERENCE[key], key
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("experiment, task, method, seed", FULL_RUNS)
+def test_a_committed_full_run_reruns_bit_for_bit(experiment, task, method, seed):
+    (run,) = plan_runs(experiment, "full", tasks=[task], methods=[method], seeds=[seed])
+    committed = load_results_file(run.path(PROJECT_ROOT / "results"))
+    assert committed["config"] == run.config
+    assert execute(run) == committed["curve"]
