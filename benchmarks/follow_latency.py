@@ -45,7 +45,7 @@ def big_follower(name: str, entries: int, seed: int = 0) -> InstructionFollower:
         buffer = explore(task, budget, seed=seed, config=GEPConfig(batch_size=2048))
     buffer = buffer.head(int(buffer.step_counts[entries - 1]))
     config = FollowerConfig(distance=DistanceConfig(epochs=5),  # latency does not depend on training
-                            autoencoder=AutoencoderConfig(epochs=1, max_trajectories=2000))
+                            encoders={"gru-autoencoder": AutoencoderConfig(epochs=1, max_trajectories=2000)})
     return InstructionFollower(config).fit(task, buffer, task.demonstrate(2, seed=seed), seed=seed)
 
 

@@ -21,7 +21,6 @@ from goalmap.policies import MLPPolicy
 from goalmap.profiles import Profile, get_profile
 from goalmap.tasks import Task, make_task
 from goalmap.trajectories import Demos, Trajectories
-
 from goalmap.version import __version__  # noqa: E402
 
 __all__ = [

@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
+from goalmap.checks import check_int
 from goalmap.io import atomic_writer
 from goalmap.trajectories import Trajectories
 
@@ -119,8 +120,7 @@ class Buffer:
             raise ValueError(f"lengths must lie in [1, {obs.shape[1] - 1}] (the steps of each row)")
         if not (np.all(np.isfinite(goals)) and np.all(np.isfinite(params))):
             raise ValueError("goals and params must be finite")
-        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)):
-            raise TypeError(f"steps must be an int, got {steps!r}")
+        check_int(steps, "steps")
         if int(steps) != int(lengths.sum()):
             raise ValueError(
                 f"steps must equal lengths.sum() (the steps that produced the entries): {steps} != {int(lengths.sum())}"
@@ -244,8 +244,7 @@ class Buffer:
         buffer of the same run with that smaller budget (apart from
         ``config["budget_steps"]``), so one long run gives a whole curve.
         """
-        if isinstance(budget_steps, bool) or not isinstance(budget_steps, (int, np.integer)):
-            raise TypeError(f"budget_steps must be an int, got {budget_steps!r}")
+        check_int(budget_steps, "budget_steps")
         m = int(np.searchsorted(self.step_counts, budget_steps, side="right"))
         config = dict(self.config, budget_steps=int(budget_steps)) if "budget_steps" in self.config else self.config
         return Buffer(self.task_name, self.goals[:m].copy(), self.params[:m].copy(), self.obs[:m].copy(),
@@ -276,8 +275,7 @@ class Buffer:
             raise ValueError(f"query_goals must have shape (m, {self.goal_dim}), got {q.shape}")
         if not np.all(np.isfinite(q)):
             raise ValueError("query_goals must be finite")
-        if isinstance(k, bool) or not isinstance(k, (int, np.integer)):
-            raise TypeError(f"k must be an int, got {k!r}")
+        check_int(k, "k")
         if not 1 <= k <= self._n:
             raise ValueError(f"k must lie in [1, len(buffer) = {self._n}], got {k}")
         m = len(q)

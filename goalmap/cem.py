@@ -28,6 +28,7 @@ from typing import Callable
 import numpy as np
 
 from goalmap.boxes import as_bounds
+from goalmap.checks import check_positive_int
 
 
 @dataclass(frozen=True)
@@ -55,8 +56,7 @@ class CEMConfig:
     def __post_init__(self):
         for name in ("n_samples", "n_elites", "maxits"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+            check_positive_int(value, name)
         if self.n_elites > self.n_samples:
             raise ValueError(f"n_elites ({self.n_elites}) must be at most n_samples ({self.n_samples})")
         if not 0 < self.smoothing <= 1:

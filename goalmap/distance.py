@@ -36,6 +36,7 @@ from torch import nn
 from tqdm import tqdm  # text bars: tqdm.auto warns in notebooks without ipywidgets
 
 from goalmap.boxes import as_bounds, to_unit
+from goalmap.checks import check_positive_int
 from goalmap.threads import torch_threads
 
 
@@ -70,8 +71,7 @@ class DistanceConfig:
     def __post_init__(self):
         for name in ("hidden", "batch_size", "batches_per_epoch", "epochs", "patience", "max_holdout_pairs"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+            check_positive_int(value, name)
         if not self.lr > 0:
             raise ValueError(f"lr must be positive, got {self.lr!r}")
         if not 0 < self.holdout < 1:

@@ -41,6 +41,7 @@ from torch.nn.utils.rnn import pack_padded_sequence
 from tqdm import tqdm  # text bars: tqdm.auto warns in notebooks without ipywidgets
 
 from goalmap.boxes import as_bounds, from_unit, to_unit
+from goalmap.checks import check_positive_int
 from goalmap.threads import torch_threads
 from goalmap.trajectories import Trajectories
 
@@ -201,8 +202,7 @@ class AutoencoderConfig:
     def __post_init__(self):
         for name in ("latent_dim", "hidden", "epochs", "batch_size", "patience"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+            check_positive_int(value, name)
         if not self.lr > 0:
             raise ValueError(f"lr must be positive, got {self.lr!r}")
         if not 0 < self.holdout < 1:

@@ -45,7 +45,7 @@ import torch
 from goalmap import gsp
 from goalmap.buffer import Buffer
 from goalmap.cem import CEMConfig, CEMResult, cem
-from goalmap.checks import check_bool, check_choice, check_instance, check_seed
+from goalmap.checks import check_bool, check_choice, check_instance, check_positive_int, check_seed
 from goalmap.distance import DistanceConfig, DistanceFunction, GoalIndex, fit_distance
 from goalmap.encoders import Encoder, get_encoder
 from goalmap.io import atomic_writer, write_bytes_atomic
@@ -97,9 +97,7 @@ class FollowerConfig:
             settings[name] = {k: list(v) if isinstance(v, tuple) else v for k, v in value.items()}
         object.__setattr__(self, "encoders", settings)
         check_bool(self.enumerate_index, "enumerate_index")
-        if isinstance(self.enumerate_chunk, bool) or not isinstance(self.enumerate_chunk, int) \
-                or self.enumerate_chunk < 1:
-            raise ValueError(f"enumerate_chunk must be a positive int, got {self.enumerate_chunk!r}")
+        check_positive_int(self.enumerate_chunk, "enumerate_chunk")
 
     def to_dict(self) -> dict:
         """The settings as a JSON-ready nested dict."""

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from goalmap.buffer import Buffer
+from goalmap.checks import check_positive_int
 
 
 def _check_buffer(buffer) -> Buffer:
@@ -68,9 +69,8 @@ def enumerate_policies(buffer: Buffer, score_fn, *, chunk_size: int | None = Non
     _check_buffer(buffer)
     if not callable(score_fn):
         raise TypeError(f"score_fn must be callable, got {type(score_fn).__name__}")
-    if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer))
-                                   or chunk_size < 1):
-        raise ValueError(f"chunk_size must be a positive int or None, got {chunk_size!r}")
+    if chunk_size is not None:
+        check_positive_int(chunk_size, "chunk_size")
     goals, n = buffer.goals, len(buffer)
     step = n if chunk_size is None else int(chunk_size)
     best_score, best_idx, shape = None, None, None

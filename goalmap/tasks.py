@@ -17,6 +17,7 @@ import gymnasium as gym
 import numpy as np
 
 from goalmap import metrics
+from goalmap.checks import check_int
 from goalmap.demonstrators import demonstrate
 from goalmap.envs import DemoConfig, get_environment, task_names
 from goalmap.policies import MLPPolicy
@@ -259,16 +260,20 @@ class Task:
         return np.asarray(scores) <= self.success_threshold
 
     # -- demonstrations ---------------------------------------------------------------
-    def demonstrate(self, demos_per_instruction: int, seed: int = 0, *, config: DemoConfig | None = None) -> Demos:
+    def demonstrate(self, demos_per_instruction: int | None = None, seed: int = 0, *,
+                    config: DemoConfig | None = None, n_per_instruction: int | None = None) -> Demos:
         """``demos_per_instruction`` scripted demonstrations of every instruction (seeded).
 
         Rows are laid out instruction by instruction (:mod:`goalmap.demonstrators`).
+        ``n_per_instruction`` is an older name of the same count, still accepted.
         """
-        n = demos_per_instruction
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
-            raise TypeError(f"demos_per_instruction must be an int, got {n!r}")
-        if n < 1:
-            raise ValueError(f"demos_per_instruction must be >= 1, got {n}")
+        if n_per_instruction is not None:
+            if demos_per_instruction is not None:
+                raise TypeError("give demos_per_instruction or n_per_instruction (its older name), not both")
+            demos_per_instruction = n_per_instruction
+        if demos_per_instruction is None:
+            raise TypeError("demonstrate() needs demos_per_instruction")
+        n = check_int(demos_per_instruction, "demos_per_instruction", 1)
         cfg = config or self.demo_config
         rng = np.random.default_rng(seed)
         env = self.make_env()

@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 import goalmap
-
 from goalmap import make_task
 from goalmap.buffer import Buffer
 from goalmap.exploration import (

@@ -18,10 +18,16 @@ from matplotlib.figure import Figure
 import goalmap
 from goalmap import plots
 from goalmap.distance import DistanceConfig
-from goalmap.envs import Budgets, DemoConfig, Environment, unregister_environment
 from goalmap.encoders import unregister_encoder
-from goalmap.experiments import Experiment, load_results, register_experiment, run_experiment, thresholds
-from goalmap.experiments import unregister_experiment
+from goalmap.envs import Budgets, DemoConfig, Environment, unregister_environment
+from goalmap.experiments import (
+    Experiment,
+    load_results,
+    register_experiment,
+    run_experiment,
+    thresholds,
+    unregister_experiment,
+)
 from goalmap.trajectories import pad_after_end
 
 # -- a toy environment: a point that moves by its action, in a square, for 20 steps ------------

@@ -10,11 +10,11 @@ import pytest
 import torch
 
 import goalmap
+from goalmap.analysis import buffer_scores, embedding_distances
 from goalmap.buffer import Buffer
 from goalmap.distance import DistanceConfig
 from goalmap.encoders import AutoencoderConfig
 from goalmap.exploration import explore
-from goalmap.analysis import buffer_scores, embedding_distances
 from goalmap.follower import FollowerConfig, InstructionFollower
 from goalmap.tasks import Demos
 

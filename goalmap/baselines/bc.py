@@ -32,6 +32,7 @@ from goalmap.baselines.wrapper import (
     observation_dim,
     rollout_instructions,
 )
+from goalmap.checks import check_positive_int
 from goalmap.io import write_bytes_atomic
 from goalmap.tasks import Task
 from goalmap.threads import torch_threads
@@ -59,8 +60,7 @@ class BCConfig:
     def __post_init__(self):
         for name in ("epochs", "batch_size", "torch_threads"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise ValueError(f"{name} must be a positive int, got {v!r}")
+            check_positive_int(v, name)
         if not self.learning_rate > 0 or self.weight_decay < 0:
             raise ValueError(f"learning_rate must be > 0 and weight_decay >= 0, got "
                              f"{self.learning_rate!r}, {self.weight_decay!r}")

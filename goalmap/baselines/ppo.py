@@ -28,7 +28,6 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
-import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
@@ -42,8 +41,8 @@ from goalmap.baselines.wrapper import (
     observation_dim,
     rollout_instructions,
 )
+from goalmap.checks import check_int, check_positive_int
 from goalmap.io import write_bytes_atomic
-from goalmap.checks import check_int
 from goalmap.tasks import Task
 from goalmap.threads import torch_threads
 from goalmap.trajectories import Trajectories
@@ -111,8 +110,7 @@ class PPOConfig:
     def __post_init__(self):
         for name in ("n_steps", "batch_size", "n_epochs", "n_envs", "torch_threads"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise ValueError(f"{name} must be a positive int, got {v!r}")
+            check_positive_int(v, name)
         for name in ("learning_rate", "clip_range", "clip_obs"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")

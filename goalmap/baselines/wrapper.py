@@ -57,6 +57,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from goalmap.checks import check_int
 from goalmap.tasks import Task
 from goalmap.trajectories import Trajectories, pad_after_end
 
@@ -79,8 +80,7 @@ def code_slot(task: Task, code_dim: int | None = None) -> int:
     """
     if code_dim is None:
         return task.code_dim
-    if isinstance(code_dim, bool) or not isinstance(code_dim, (int, np.integer)):
-        raise TypeError(f"code_dim must be an int, got {code_dim!r}")
+    check_int(code_dim, "code_dim")
     if code_dim < task.code_dim:
         raise ValueError(f"code_dim must be >= the task's code size {task.code_dim}, got {code_dim}")
     return int(code_dim)

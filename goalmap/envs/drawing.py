@@ -12,6 +12,7 @@ from matplotlib import colormaps, patches
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from goalmap.checks import check_int
 from goalmap.envs.base import Environment, get_environment
 
 #: Colours of the arena's fixed parts.
@@ -29,10 +30,7 @@ PATH_COLOR = "#1f77b4"
 
 def instruction_colors(n: int) -> list[tuple[float, float, float, float]]:
     """``n`` RGBA colours, one per instruction index: tab10, repeated after ten."""
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
-        raise TypeError(f"n must be an int, got {n!r}")
-    if n < 0:
-        raise ValueError(f"n must be >= 0, got {n}")
+    check_int(n, "n", 0)
     cmap = colormaps["tab10"]
     return [tuple(cmap(k % 10)) for k in range(n)]
 

@@ -27,6 +27,7 @@ from goalmap.envs.layouts import MASSPOINT_TARGETS, MASSPOINT_WAYPOINTS, validat
 from goalmap.policies import MLPPolicy
 from goalmap.trajectories import pad_after_end
 
+
 @dataclass(frozen=True)
 class MassPointConfig:
     """Physical constants of MassPoint (all ours unless said otherwise)."""

@@ -16,8 +16,7 @@ from __future__ import annotations
 
 from IPython.display import Markdown
 
-from goalmap.experiments import PROJECT_ROOT, full_results, get_experiment, results_for, thresholds
-from goalmap.experiments import report
+from goalmap.experiments import PROJECT_ROOT, full_results, get_experiment, report, results_for, thresholds
 from goalmap.experiments.summary import threshold_markdown
 from goalmap.plots import figure_experiment
 from goalmap.profiles import get_profile

@@ -18,8 +18,6 @@ from __future__ import annotations
 
 from functools import lru_cache
 
-import numpy as np
-
 from goalmap.envs.base import Budgets, DemoConfig, Environment, register_environment
 from goalmap.envs.layouts import REACHER_TARGETS, REACHER_WAYPOINTS
 from goalmap.envs.reacher.demonstrator import PlanConfig, demonstrator, plan_reacher

@@ -7,8 +7,8 @@ from gymnasium import spaces
 from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 from gymnasium.utils import EzPickle
 
-from goalmap.envs.layouts import REACHER_TARGETS, REACHER_WAYPOINTS, validate_layout
 from goalmap.envs.base import check_action
+from goalmap.envs.layouts import REACHER_TARGETS, REACHER_WAYPOINTS, validate_layout
 from goalmap.envs.reacher.model import (
     START_QPOS,
     ReacherConfig,

@@ -19,6 +19,7 @@ from functools import lru_cache
 
 import mujoco
 import numpy as np
+
 from goalmap.envs.base import ACTION_SPACES
 from goalmap.policies import MLPPolicy
 from goalmap.trajectories import pad_after_end
