@@ -21,7 +21,7 @@ from goalmap.policies import MLPPolicy
 from goalmap.profiles import Profile, get_profile
 from goalmap.tasks import Task, make_task
 from goalmap.trajectories import Demos, Trajectories
-from goalmap.version import __version__  # noqa: E402
+from goalmap.version import __version__
 
 __all__ = [
     "Buffer", "Demos", "Environment", "FollowerConfig", "GEPConfig", "InstructionFollower", "MLPPolicy", "Profile",

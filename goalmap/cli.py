@@ -173,6 +173,11 @@ def run_report(args, out=None) -> int:
     for name in experiment_names():
         print(f"\n{name}: steps to the threshold\n", file=out)
         print(report.steps_markdown(args.results, name, rows), file=out)
+    skipped = report.skipped_files(args.results)
+    if skipped:
+        print(f"\nskipped {len(skipped)} results files:", file=out)
+        for path, why in skipped:
+            print(f"- {path}: {why}", file=out)
     path = report.write_summary(args.results, found, rows)
     print(f"\nwritten: {path}", file=out)
     return 0

@@ -7,6 +7,7 @@ import subprocess
 import sys
 import textwrap
 import time
+from pathlib import Path
 
 import pytest
 
@@ -72,12 +73,126 @@ def test_killed_sweep_resumes_without_loss_or_duplicates(tmp_path):
     assert seeds == list(range(8))
 
 
-@pytest.mark.parametrize("broken", [{}, {"curve": "x"}, {"seed": True}, {"curve": [{"steps": 1}]}])
-def test_schema_rejects_bad_records(broken):
-    good = {"experiment": "e", "task": "t", "method": "m", "seed": 0, "profile": "quick", "config": {},
-            "curve": [{"steps": 1, "score": 0.1}], "goalmap_version": "0", "wall_time_s": 1.0, "run_id": "r"}
-    validate_result(dict(good))
-    bad = dict(good) if broken else {}
+GOOD = {"experiment": "e", "task": "t", "method": "m", "seed": 0, "profile": "quick", "config": {},
+        "curve": [{"steps": 1, "score": 0.1, "scores": [0.1]}], "goalmap_version": "0", "wall_time_s": 1.0,
+        "run_id": Run("e", "t", "m", 0, "quick", {}).run_id}
+
+
+@pytest.mark.parametrize("broken, why", [
+    ({}, "missing"), ({"curve": "x"}, "curve"), ({"seed": True}, "seed"), ({"curve": [{"steps": 1}]}, "score"),
+    ({"curve": []}, "empty"), ({"curve": [{"steps": 1, "score": float("nan")}]}, "finite"),
+    ({"curve": [{"steps": 1, "score": 0.1, "scores": [0.1, float("inf")]}]}, "finite"),
+    ({"task": "other"}, "run id"), ({"config": {"budget": 2}}, "run id"), ({"provenance": "x"}, "provenance"),
+])
+def test_schema_rejects_bad_records(broken, why):
+    validate_result(dict(GOOD))
+    bad = dict(GOOD) if broken else {}
     bad.update(broken)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=why):
         validate_result(bad)
+
+
+def test_a_bad_file_is_named_and_moved_aside_then_rerun(tmp_path):
+    runs = [Run("toy", "reacher-goal", "bc", s, "quick", {}) for s in range(3)]
+    run_sweep(runs, _fn, results_dir=tmp_path, jobs=1, progress=False)
+    path = runs[1].path(tmp_path)
+    good = path.read_text()
+    path.write_text(good[: len(good) // 2])  # truncated
+    with pytest.raises(ValueError, match=path.name):
+        load_results(tmp_path, "toy")
+    with pytest.warns(UserWarning, match="to be run again"):
+        run_sweep(runs, _fn, results_dir=tmp_path, jobs=1, progress=False)
+    assert json.loads(path.read_text())["curve"] == json.loads(good)["curve"]  # recomputed
+    assert path.with_name(path.name + ".corrupt").exists()  # the bad file, kept aside
+    edited = json.loads(good)
+    edited["task"] = "masspoint-goal"  # filed under another run
+    path.write_text(json.dumps(edited))
+    with pytest.raises(ValueError, match="run id"):
+        load_results(tmp_path, "toy")
+
+
+def test_duplicate_runs_run_once(tmp_path):
+    from goalmap.experiments import plan_runs
+
+    with pytest.warns(UserWarning, match="seed 0 given more than once"):
+        runs = plan_runs("data-efficiency", "quick", tasks=["masspoint-goal"], methods=["bc"], seeds=[0, 0])
+    assert len(runs) == 1
+    with pytest.warns(UserWarning, match="listed twice"):
+        paths = run_sweep(runs * 2, _fn, results_dir=tmp_path, jobs=1, progress=False)
+    assert len(paths) == 1
+
+
+def test_results_record_their_provenance(tmp_path):
+    (path,) = run_sweep([Run("toy", "reacher-goal", "bc", 0, "quick", {})], _fn, results_dir=tmp_path, jobs=1,
+                        progress=False)
+    prov = json.loads(path.read_text())["provenance"]
+    assert len(prov["code_hash"]) == 12 and prov["python"] and prov["cpu"] and prov["torch_threads"] >= 1
+    assert {"numpy", "torch", "mujoco", "gymnasium", "stable-baselines3"} <= set(prov["versions"])
+    assert all(prov["versions"][k] for k in ("numpy", "torch", "mujoco", "gymnasium", "stable-baselines3"))
+
+
+def _session_processes(sid: int) -> list[int]:
+    """Processes of the session ``sid`` still alive (read from /proc)."""
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[3]) == sid and fields[0] != "Z":  # session id; zombies do not count
+            out.append(int(stat.parent.name))
+    return out
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads /proc")
+def test_killing_the_sweep_leaves_no_worker_behind(tmp_path):
+    script = tmp_path / "sweep.py"
+    script.write_text(SCRIPT)
+    out = tmp_path / "results"
+    proc = subprocess.Popen([sys.executable, str(script), str(out)], start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 60
+    while time.time() < deadline and len(list(out.glob("toy/*.json"))) < 2:
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)  # the parent only: its workers must not outlive it
+    proc.wait()
+    deadline = time.time() + 10
+    while time.time() < deadline and _session_processes(proc.pid):
+        time.sleep(0.1)
+    assert not _session_processes(proc.pid), "workers outlived the sweep"
+    before = len(list(out.glob("toy/*.json")))
+    subprocess.run([sys.executable, str(script), str(out)], check=True)
+    after = {p.name: json.loads(p.read_text()) for p in out.glob("toy/*.json")}
+    assert before < 8 and sorted(r["seed"] for r in after.values()) == list(range(8))
+    assert not list(out.glob("toy/*.claim"))
+
+
+CONCURRENT = textwrap.dedent(
+    """
+    import os, sys, time
+    from goalmap.experiments.runner import Run, run_sweep
+
+    def fn(run):
+        with open(os.path.join(sys.argv[2], f"{run.seed}-{os.getpid()}"), "w"):
+            pass
+        time.sleep(0.4)
+        return [{"steps": run.seed, "score": 0.5}]
+
+    if __name__ == "__main__":
+        runs = [Run("toy", "masspoint-goal", "ours", s, "quick", {}) for s in range(8)]
+        run_sweep(runs, fn, results_dir=sys.argv[1], jobs=1, progress=False)
+    """
+)
+
+
+def test_two_sweeps_on_one_folder_share_the_work(tmp_path):
+    script, out, log = tmp_path / "sweep.py", tmp_path / "results", tmp_path / "log"
+    script.write_text(CONCURRENT)
+    log.mkdir()
+    procs = [subprocess.Popen([sys.executable, str(script), str(out), str(log)]) for _ in range(2)]
+    assert all(p.wait(timeout=120) == 0 for p in procs)
+    executions = sorted(p.name for p in log.iterdir())
+    seeds = sorted(int(name.split("-")[0]) for name in executions)
+    assert seeds == list(range(8)), executions  # every run once, between the two
+    assert len({name.split("-")[1] for name in executions}) == 2  # and both did some
+    assert len(list(out.glob("toy/*.json"))) == 8 and not list(out.glob("toy/*.claim"))

@@ -24,7 +24,8 @@ from goalmap.experiments.registry import (
     register_experiment,
     unregister_experiment,
 )
-from goalmap.experiments.runner import Run, execute, load_results, plan_runs, run_sweep, validate_result
+from goalmap.experiments.results import Run, code_hash, load_results, read_result, validate_result
+from goalmap.experiments.runner import execute, plan_runs, run_sweep
 from goalmap.experiments.summary import (
     mean_curve,
     steps_to_threshold,
@@ -56,14 +57,7 @@ def run_experiment(name: str, profile: str = "quick", *, tasks=None, methods=Non
 
 def library_hash() -> str:
     """A hash of the library's source files: keys caches of results computed by this code."""
-    import hashlib
-
-    root = _Path(__file__).resolve().parents[1]
-    h = hashlib.sha256()
-    for p in sorted(root.rglob("*.py")):
-        h.update(str(p.relative_to(root)).encode())
-        h.update(p.read_bytes())
-    return h.hexdigest()[:12]
+    return code_hash()
 
 
 def full_results(name: str, *, results_dir=None):
@@ -101,18 +95,15 @@ def results_for(name: str, *, profile: str | None = None, results_dir=None, scra
 
 
 def load_results_file(path) -> dict:
-    """One results file, validated."""
-    import json
-
-    with open(path) as f:
-        return validate_result(json.load(f))
+    """One results file, validated (:func:`goalmap.experiments.results.read_result`)."""
+    return read_result(path)
 
 
 __all__ = [
     "PROJECT_ROOT", "ActionSwapConfig", "DataEfficiencyConfig", "Experiment", "InstructionSwapConfig",
     "NoiseAblationConfig", "Run", "config_dict", "execute", "experiment_config", "experiment_names",
     "full_results", "get_experiment", "library_hash", "load_results", "load_results_file", "mean_curve",
-    "methods_of", "plan_runs", "register_experiment", "results_for", "run_experiment", "run_sweep",
+    "methods_of", "plan_runs", "read_result", "register_experiment", "results_for", "run_experiment", "run_sweep",
     "steps_to_threshold", "threshold_markdown", "threshold_table", "thresholds", "unregister_experiment",
     "validate_result",
 ]

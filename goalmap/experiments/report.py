@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from goalmap.experiments.registry import experiment_names, get_experiment
+from goalmap.experiments.results import read_result
 from goalmap.experiments.runner import plan_runs
 from goalmap.experiments.summary import (
     group,
@@ -105,19 +106,43 @@ def load_full_results(results_dir) -> tuple[dict, dict]:
     ``missing[experiment]`` lists ``(task, method, present, planned)`` of the
     others.
     """
-    from goalmap.experiments import load_results_file
-
     records, missing = {}, {}
     for name in experiment_names():
         records[name], missing[name] = [], []
         for key, runs in group_runs(plan_runs(name, "full")).items():
-            paths = [r.path(results_dir) for r in runs]
-            present = [p for p in paths if p.exists()]
-            if len(present) == len(paths):
-                records[name] += [load_results_file(p) for p in paths]
+            good = []
+            for r in runs:
+                try:
+                    good.append(read_result(r.path(results_dir), r))
+                except (OSError, ValueError):  # missing, or not valid: named by skipped_files
+                    pass
+            if len(good) == len(runs):
+                records[name] += good
             else:
-                missing[name].append((*key, len(present), len(paths)))
+                missing[name].append((*key, len(good), len(runs)))
     return records, missing
+
+
+def skipped_files(results_dir) -> list[tuple[str, str]]:
+    """The results files under ``results_dir`` that the report does not use, and why: ``(path, reason)``.
+
+    Files of another profile (the quick one), of runs no longer planned (a
+    changed config), and files that fail validation.
+    """
+    results_dir = Path(results_dir)
+    planned = {str(r.path(results_dir)) for name in experiment_names() for r in plan_runs(name, "full")}
+    out = []
+    for p in sorted(results_dir.glob("*/*.json")):
+        try:
+            data = read_result(p)
+        except ValueError as exc:
+            out.append((str(p), f"not valid: {exc}"))
+            continue
+        if data["profile"] != "full":
+            out.append((str(p), f"{data['profile']}-profile result (the report reads the full profile only)"))
+        elif str(p) not in planned:
+            out.append((str(p), "a run the full profile no longer plans (another config, or another experiment)"))
+    return out
 
 
 def group_runs(runs) -> dict:

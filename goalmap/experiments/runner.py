@@ -1,87 +1,144 @@
-"""Run experiment sweeps: one process per run, results written atomically, resumable.
+"""Run experiment sweeps: resumable, one worker process per run, safe to interrupt or to share.
 
-A *run* is one (experiment, task, method, seed, config). Its id is derived
-from all of these, so a changed config makes a new run; a finished run is a
-JSON file ``results/<experiment>/<run-id>.json`` and a rerun of the sweep
-skips it, so an interrupted sweep resumes and loses nothing.
+- **Resumable.** A finished run is its results file (:mod:`goalmap.experiments.results`);
+  a rerun of the sweep skips the runs whose file is there and valid. A file
+  that fails validation is moved aside (``*.corrupt``) and run again.
+- **No orphans.** With ``jobs > 1`` the runs go to worker processes that end
+  when the sweep's process ends, however it ends (``kill -9`` included): the
+  kernel signals them (``PR_SET_PDEATHSIG`` on Linux) and each also watches
+  its parent.
+- **Shared.** Before running a run, a sweep claims it with a lock file beside
+  its result (``<run-id>.json.claim``, created exclusively, holding the owner's
+  host and process id, refreshed while it runs). Two sweeps on one directory
+  split the work: each skips what the other has claimed, then waits for it.
+  A claim whose owner has died (same host: its process is gone; another
+  host: no refresh for :data:`STALE_AFTER` seconds) is taken over.
+- **No duplicates.** Runs are deduplicated by run id, with a warning.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
+import signal
+import socket
+import threading
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass, field
+import warnings
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import asdict
 from pathlib import Path
 from typing import Callable
 
 from goalmap.experiments.registry import config_dict, config_from_dict, get_experiment
+from goalmap.experiments.results import (
+    RESULT_KEYS,
+    Run,
+    load_results,
+    provenance,
+    quarantine,
+    read_result,
+    validate_result,
+)
 from goalmap.io import write_json_atomic
 
-#: Keys every results file holds (the schema checked by :func:`validate_result`).
-RESULT_KEYS = {
-    "experiment": str, "task": str, "method": str, "seed": int, "profile": str, "config": dict,
-    "curve": list, "goalmap_version": str, "wall_time_s": float, "run_id": str,
-}
+__all__ = ["RESULT_KEYS", "Run", "execute", "load_results", "plan_runs", "run_sweep", "validate_result"]
+
+#: Seconds without a refresh after which a claim from another host counts as abandoned.
+STALE_AFTER = 600.0
+#: Seconds between two looks at the work of other sweeps (and two refreshes of our claims).
+POLL = 0.5
 
 
-@dataclass(frozen=True)
-class Run:
-    """One run of a sweep."""
+# -- claims -------------------------------------------------------------------------------
 
-    experiment: str
-    """Experiment name, e.g. ``data-efficiency``."""
-    task: str
-    """A ``make_task`` name."""
-    method: str
-    """``ours``, ``ppo``, ``bc`` or a variant such as ``ours-sigma0.01``."""
-    seed: int
-    """Seed of every random draw of the run."""
-    profile: str
-    """``quick`` or ``full``."""
-    config: dict = field(default_factory=dict, hash=False, compare=False)
-    """Everything else the run depends on (budgets, grids, hyperparameters), JSON-able."""
-
-    @property
-    def run_id(self) -> str:
-        """``<task>-<method>-s<seed>-<hash>``: the hash covers the whole run, config included."""
-        blob = json.dumps([self.experiment, self.task, self.method, self.seed, self.profile, self.config],
-                          sort_keys=True, default=str)
-        digest = hashlib.sha256(blob.encode()).hexdigest()[:10]
-        return f"{self.task}-{self.method}-s{self.seed}-{digest}"
-
-    def path(self, results_dir) -> Path:
-        """Where the run's result lives."""
-        return Path(results_dir) / self.experiment / f"{self.run_id}.json"
+def _claim_path(run: Run, results_dir) -> Path:
+    return run.path(results_dir).with_suffix(".json.claim")
 
 
-def validate_result(data: dict) -> dict:
-    """Check a results record against the schema; return it or raise ``ValueError``."""
-    if not isinstance(data, dict):
-        raise ValueError(f"a result must be a JSON object, got {type(data).__name__}")
-    for key, typ in RESULT_KEYS.items():
-        if key not in data:
-            raise ValueError(f"result is missing the key {key!r}")
-        ok = isinstance(data[key], (int, float)) if typ is float else isinstance(data[key], typ)
-        if not ok or (typ is int and isinstance(data[key], bool)):
-            raise ValueError(f"result key {key!r} must be {typ.__name__}, got {data[key]!r}")
-    for point in data["curve"]:
-        if not (isinstance(point, dict) and {"steps", "score"} <= set(point)):
-            raise ValueError(f"curve points must hold 'steps' and 'score', got {point!r}")
-    return data
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
-def load_results(results_dir, experiment: str | None = None) -> list[dict]:
-    """Every valid result under ``results_dir`` (optionally of one experiment), sorted by run id."""
-    root = Path(results_dir)
-    pattern = f"{experiment}/*.json" if experiment else "*/*.json"
-    out = []
-    for p in sorted(root.glob(pattern)):
-        with open(p) as f:
-            out.append(validate_result(json.load(f)))
-    return out
+def _stale(path: Path) -> bool:
+    """Whether the claim at ``path`` is abandoned (its owner died), or unreadable."""
+    try:
+        owner = json.loads(path.read_text())
+        host, pid = owner["host"], int(owner["pid"])
+    except (OSError, ValueError, KeyError, TypeError):
+        try:  # half-written by a dying owner, or gone: judge by its age
+            return time.time() - path.stat().st_mtime > 5.0
+        except OSError:
+            return True
+    if host == socket.gethostname():
+        return not _alive(pid)
+    try:
+        return time.time() - path.stat().st_mtime > STALE_AFTER
+    except OSError:
+        return True
+
+
+def try_claim(run: Run, results_dir) -> bool:
+    """Claim ``run`` for this process: True if it is now ours, False if another live sweep holds it."""
+    path = _claim_path(run, results_dir)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    for _ in range(2):
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            if not _stale(path):
+                return False
+            try:
+                path.unlink()  # take over an abandoned claim
+            except FileNotFoundError:
+                pass
+            continue
+        with os.fdopen(fd, "w") as f:
+            json.dump({"host": socket.gethostname(), "pid": os.getpid(), "time": time.time()}, f)
+        return True
+    return False
+
+
+def release(run: Run, results_dir) -> None:
+    """Drop our claim on ``run``."""
+    _claim_path(run, results_dir).unlink(missing_ok=True)
+
+
+def _refresh(runs, results_dir) -> None:
+    now = time.time()
+    for r in runs:
+        try:
+            os.utime(_claim_path(r, results_dir), (now, now))
+        except OSError:
+            pass
+
+
+# -- workers ------------------------------------------------------------------------------
+
+def _die_with(parent: int) -> None:
+    """In a worker: end when the process ``parent`` ends."""
+    try:  # Linux: the kernel sends SIGKILL when the parent dies
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):
+        pass
+    if os.getppid() != parent:  # the parent died before the signal was armed
+        os._exit(1)
+
+    def watch():
+        while True:
+            time.sleep(POLL)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, daemon=True).start()
 
 
 def _execute(run: Run, fn: Callable[[Run], list], results_dir: str) -> str:
@@ -91,37 +148,113 @@ def _execute(run: Run, fn: Callable[[Run], list], results_dir: str) -> str:
     curve = fn(run)
     record = {
         **asdict(run), "run_id": run.run_id, "curve": curve, "goalmap_version": __version__,
-        "wall_time_s": time.perf_counter() - t0,
+        "wall_time_s": time.perf_counter() - t0, "provenance": provenance(),
     }
     write_json_atomic(run.path(results_dir), validate_result(record))
     return run.run_id
 
 
+# -- the sweep ----------------------------------------------------------------------------
+
+def _dedupe(runs: list[Run]) -> list[Run]:
+    seen, out = set(), []
+    for r in runs:
+        if r.run_id in seen:
+            warnings.warn(f"run {r.run_id} ({r.experiment}) is listed twice: it runs once", stacklevel=3)
+            continue
+        seen.add(r.run_id)
+        out.append(r)
+    return out
+
+
+def finished(run: Run, results_dir) -> bool:
+    """Whether ``run`` has a valid result; a file that fails validation is moved aside (and ``False``)."""
+    path = run.path(results_dir)
+    if not path.exists():
+        return False
+    try:
+        read_result(path, run)
+    except ValueError as exc:
+        moved = quarantine(path)
+        warnings.warn(f"{exc}; moved to {moved.name}, to be run again", stacklevel=2)
+        return False
+    return True
+
+
 def run_sweep(runs: list[Run], fn: Callable[[Run], list], *, results_dir="results", jobs: int | None = None,
               progress: bool = True) -> list[Path]:
-    """Execute every run of ``runs`` not yet finished, ``jobs`` at a time in separate processes.
+    """Execute every run of ``runs`` not yet finished, ``jobs`` at a time (see the module docstring).
 
     ``fn(run)`` returns the run's curve (a list of ``{"steps", "score", ...}``
     points) and must be a module-level function (it is sent to the workers).
+    With ``jobs=1`` the runs execute in this process, one after the other.
     Returns the paths of all the sweep's results, finished before or now.
     """
     from tqdm import tqdm
 
-    todo = [r for r in runs if not r.path(results_dir).exists()]
+    runs = _dedupe(list(runs))
+    results_dir = Path(results_dir)
+    pending = [r for r in runs if not finished(r, results_dir)]
     jobs = jobs or os.cpu_count() or 1
-    bar = tqdm(total=len(runs), initial=len(runs) - len(todo), desc="runs", disable=not progress)
-    if jobs == 1:
-        for r in todo:
-            _execute(r, fn, str(results_dir))
-            bar.update()
-    else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = [pool.submit(_execute, r, fn, str(results_dir)) for r in todo]
-            for fut in as_completed(futures):
-                fut.result()
-                bar.update()
-    bar.close()
+    bar = tqdm(total=len(runs), initial=len(runs) - len(pending), desc="runs", disable=not progress)
+    pool = ProcessPoolExecutor(max_workers=jobs, initializer=_die_with, initargs=(os.getpid(),)) \
+        if jobs > 1 else None
+    running: dict = {}  # future (or run, in-process) -> run
+    try:
+        while pending or running:
+            # claim and start what is free, up to `jobs` at a time
+            for r in list(pending):
+                if len(running) >= jobs:
+                    break
+                if finished(r, results_dir):  # another sweep finished it
+                    pending.remove(r)
+                    bar.update()
+                    continue
+                if not try_claim(r, results_dir):
+                    continue  # another sweep has it
+                pending.remove(r)
+                if finished(r, results_dir):  # finished between our look and our claim
+                    release(r, results_dir)
+                    bar.update()
+                    continue
+                if pool is None:
+                    try:
+                        _execute(r, fn, str(results_dir))
+                    finally:
+                        release(r, results_dir)
+                    bar.update()
+                else:
+                    running[pool.submit(_execute, r, fn, str(results_dir))] = r
+            if running:
+                done, _ = wait(list(running), timeout=POLL, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    r = running.pop(fut)
+                    try:
+                        fut.result()
+                    finally:
+                        release(r, results_dir)
+                    bar.update()
+                _refresh(running.values(), results_dir)
+            elif pending:  # all that is left is claimed by other sweeps: wait for them
+                time.sleep(POLL)
+    finally:
+        if pool is not None:
+            for fut in running:
+                fut.cancel()
+            pool.shutdown(wait=True, cancel_futures=True)
+        for r in running.values():
+            release(r, results_dir)
+        bar.close()
     return [r.path(results_dir) for r in runs]
+
+
+def _unique(values, what: str) -> tuple:
+    """``values`` without repeats (a repeat is dropped with a warning)."""
+    out = tuple(dict.fromkeys(values))
+    if len(out) < len(tuple(values)):
+        dup = sorted({str(v) for v in values if list(values).count(v) > 1})
+        warnings.warn(f"{what} {', '.join(dup)} given more than once: each runs once", stacklevel=3)
+    return out
 
 
 def plan_runs(name: str, profile: str, *, tasks=None, methods=None, seeds=None) -> list[Run]:
@@ -130,9 +263,9 @@ def plan_runs(name: str, profile: str, *, tasks=None, methods=None, seeds=None) 
 
     exp = get_experiment(name)
     cfg = exp.config(profile)
-    tasks = tuple(tasks or exp.task_names())
-    methods = tuple(methods or exp.methods)
-    seeds = tuple(get_profile(profile).seeds if seeds is None else seeds)
+    tasks = _unique(tasks or exp.task_names(), "task")
+    methods = _unique(methods or exp.methods, "method")
+    seeds = _unique(get_profile(profile).seeds if seeds is None else seeds, "seed")
     for t in tasks:
         if t not in exp.task_names():
             raise ValueError(f"task must be one of {exp.task_names()}, got {t!r}")

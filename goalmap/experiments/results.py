@@ -1,0 +1,212 @@
+"""Result files: one run, its id, the schema every file is checked against, and where it came from.
+
+A *run* is one (experiment, task, method, seed, profile, config); its id
+hashes all of these, so a changed config makes a new run. A finished run is
+the JSON file ``results/<experiment>/<run-id>.json``. Every file is checked
+when it is read (:func:`read_result`): the schema, a non-empty curve of
+finite scores, and the run id, which must be the hash of the fields the file
+holds and the name it is filed under. A file that fails names itself in the
+error; the sweep runner moves it aside (:func:`quarantine`) and runs it
+again.
+
+Each new result also records its provenance (:func:`provenance`): the hash
+of the library's code, the git commit when run from a checkout, the versions
+of Python and of the libraries the numbers depend on, the CPU and the thread
+count.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import platform
+import subprocess
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+#: Keys every results file holds (the schema checked by :func:`validate_result`).
+RESULT_KEYS = {
+    "experiment": str, "task": str, "method": str, "seed": int, "profile": str, "config": dict,
+    "curve": list, "goalmap_version": str, "wall_time_s": float, "run_id": str,
+}
+#: Keys a results file may hold besides (results made before provenance was recorded lack them).
+OPTIONAL_KEYS = {"provenance": dict}
+
+
+@dataclass(frozen=True)
+class Run:
+    """One run of a sweep."""
+
+    experiment: str
+    """Experiment name, e.g. ``data-efficiency``."""
+    task: str
+    """A ``make_task`` name."""
+    method: str
+    """``ours``, ``ppo``, ``bc`` or a variant such as ``ours-sigma0.01``."""
+    seed: int
+    """Seed of every random draw of the run."""
+    profile: str
+    """``quick`` or ``full``."""
+    config: dict = field(default_factory=dict, hash=False, compare=False)
+    """Everything else the run depends on (budgets, grids, hyperparameters), JSON-able."""
+
+    @property
+    def run_id(self) -> str:
+        """``<task>-<method>-s<seed>-<hash>``: the hash covers the whole run, config included."""
+        blob = json.dumps([self.experiment, self.task, self.method, self.seed, self.profile, self.config],
+                          sort_keys=True, default=str)
+        digest = hashlib.sha256(blob.encode()).hexdigest()[:10]
+        return f"{self.task}-{self.method}-s{self.seed}-{digest}"
+
+    def path(self, results_dir) -> Path:
+        """Where the run's result lives."""
+        return Path(results_dir) / self.experiment / f"{self.run_id}.json"
+
+    @classmethod
+    def of(cls, record: dict) -> "Run":
+        """The run a result record says it is."""
+        return cls(record["experiment"], record["task"], record["method"], record["seed"], record["profile"],
+                   record["config"])
+
+
+def _finite(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def validate_result(data, *, path=None, run: Run | None = None) -> dict:
+    """Check a results record; return it or raise ``ValueError`` (naming ``path`` when given).
+
+    The schema (:data:`RESULT_KEYS`), a non-empty curve whose points hold
+    finite ``steps`` and ``score`` (and finite per-instruction ``scores``),
+    a run id that is the hash of the record's own fields, the file name
+    ``<run id>.json`` when ``path`` is given, and the fields of ``run`` when
+    given (the run it was filed for).
+    """
+    where = f"{path}: " if path is not None else ""
+
+    def fail(msg):
+        raise ValueError(f"{where}{msg}")
+
+    if not isinstance(data, dict):
+        fail(f"a result must be a JSON object, got {type(data).__name__}")
+    for key, typ in {**RESULT_KEYS, **{k: t for k, t in OPTIONAL_KEYS.items() if k in data}}.items():
+        if key not in data:
+            fail(f"result is missing the key {key!r}")
+        ok = isinstance(data[key], (int, float)) if typ is float else isinstance(data[key], typ)
+        if not ok or (typ is int and isinstance(data[key], bool)):
+            fail(f"result key {key!r} must be {typ.__name__}, got {data[key]!r}")
+    if not data["curve"]:
+        fail("the curve is empty")
+    for point in data["curve"]:
+        if not (isinstance(point, dict) and {"steps", "score"} <= set(point)):
+            fail(f"curve points must hold 'steps' and 'score', got {point!r}")
+        if not (_finite(point["steps"]) and _finite(point["score"])):
+            fail(f"curve points must hold finite steps and scores, got {point!r}")
+        if "scores" in point and not (isinstance(point["scores"], list) and all(map(_finite, point["scores"]))):
+            fail(f"per-instruction scores must be finite numbers, got {point['scores']!r}")
+    expected = Run.of(data).run_id
+    if data["run_id"] != expected:
+        fail(f"the run id {data['run_id']!r} is not that of the run the file describes ({expected!r}): "
+             "its fields were edited, or it was made for another run")
+    if path is not None and Path(path).stem != data["run_id"]:
+        fail(f"the file is named {Path(path).name!r} but holds the run {data['run_id']!r}")
+    if run is not None and expected != run.run_id:
+        fail(f"the file holds the run {expected!r}, not {run.run_id!r}")
+    return data
+
+
+def read_result(path, run: Run | None = None) -> dict:
+    """One results file, parsed and validated (:func:`validate_result`); ``ValueError`` naming it if not."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: not a valid JSON results file ({exc})") from exc
+    return validate_result(data, path=path, run=run)
+
+
+def quarantine(path) -> Path:
+    """Move a bad results file aside, to ``<name>.corrupt`` (numbered if taken); returns where it went."""
+    path = Path(path)
+    target = path.with_name(path.name + ".corrupt")
+    k = 1
+    while target.exists():
+        target = path.with_name(f"{path.name}.corrupt{k}")
+        k += 1
+    os.replace(path, target)
+    return target
+
+
+def load_results(results_dir, experiment: str | None = None) -> list[dict]:
+    """Every result under ``results_dir`` (optionally of one experiment), validated, sorted by run id.
+
+    A file that fails validation raises ``ValueError`` naming it.
+    """
+    root = Path(results_dir)
+    pattern = f"{experiment}/*.json" if experiment else "*/*.json"
+    return [read_result(p) for p in sorted(root.glob(pattern))]
+
+
+# -- provenance ---------------------------------------------------------------------------
+
+@lru_cache(maxsize=1)
+def code_hash() -> str:
+    """sha256 (12 hex digits) of the library's source files: which code made a result."""
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for p in sorted(root.rglob("*.py")):
+        h.update(str(p.relative_to(root)).encode())
+        h.update(p.read_bytes())
+    return h.hexdigest()[:12]
+
+
+@lru_cache(maxsize=1)
+def _git_commit() -> str | None:
+    root = Path(__file__).resolve().parents[2]
+    if not (root / ".git").exists():
+        return None
+    try:
+        out = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
+                             timeout=10)
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--", "goalmap"],
+                               capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    if out.returncode != 0:
+        return None
+    return out.stdout.strip() + ("+changes" if dirty.stdout.strip() else "")
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def provenance() -> dict:
+    """Where a result comes from: code, versions, machine (recorded in every new results file)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    def v(pkg):
+        try:
+            return version(pkg)
+        except PackageNotFoundError:
+            return None
+
+    import torch
+
+    return {
+        "code_hash": code_hash(), "git_commit": _git_commit(),
+        "python": platform.python_version(),
+        "versions": {p: v(p) for p in ("goalmap", "numpy", "scipy", "torch", "mujoco", "gymnasium",
+                                       "stable-baselines3")},
+        "cpu": _cpu_model(), "cpu_count": os.cpu_count(), "torch_threads": torch.get_num_threads(),
+        "platform": platform.platform(),
+    }
