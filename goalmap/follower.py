@@ -111,6 +111,12 @@ class FollowerConfig:
             d["encoders"] = {"gru-autoencoder": d.pop("autoencoder")}
         return cls(distance=DistanceConfig(**d.pop("distance")), cem=CEMConfig(**d.pop("cem")), **d)
 
+    def resolved(self, task) -> dict:
+        """:meth:`to_dict` with the encoder ``task`` gets and its complete settings (what a run depends on)."""
+        name = self.encoder_for(task)
+        cfg = self.encoder_config(name)
+        return {**self.to_dict(), "encoder": name, "encoder_config": None if cfg is None else asdict(cfg)}
+
     def encoder_for(self, task) -> str:
         """The encoder's name for ``task``: :attr:`encoder`, or the task's default."""
         return self.encoder if self.encoder is not None else task.encoder

@@ -11,6 +11,7 @@ what differs between arenas is in their records.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 
 import gymnasium as gym
@@ -284,6 +285,34 @@ class Task:
                             act_dim=self.act_dim)
         env.close()
         return demos
+
+    # -- identity -----------------------------------------------------------------------
+    def identity(self) -> dict:
+        """What makes this task this task, JSON-ready: name, layout, action space, physics, instructions.
+
+        Saved followers store it and check it against the task they are asked
+        to follow (:meth:`check_same`); result files hash it into their run id.
+        """
+        from dataclasses import asdict
+
+        return {
+            "name": self.name, "targets": self.targets.tolist(), "waypoints": self.waypoints.tolist(),
+            "action_space": self.action_space, "env": {k: (list(v) if isinstance(v, tuple) else v)
+                                                       for k, v in asdict(self.cfg).items()},
+            "instructions": np.asarray(self.instructions, dtype=np.float64).tolist(),
+            "success_threshold": float(self.success_threshold),
+        }
+
+    def check_same(self, identity: dict, what: str = "this follower") -> "Task":
+        """Raise ``ValueError`` naming the first difference unless :meth:`identity` equals ``identity``."""
+        mine = json.loads(json.dumps(self.identity()))
+        for key in mine:
+            if key not in identity:
+                continue  # an older file that does not record it
+            if mine[key] != identity[key]:
+                raise ValueError(f"task {self.name!r} differs from the one {what} was made for: its {key} is "
+                                 f"{mine[key]!r}, not {identity[key]!r}")
+        return self
 
     def __repr__(self) -> str:
         return (f"Task({self.name!r}, instructions={self.n_instructions}x{self.code_dim}, "

@@ -103,3 +103,63 @@ def test_cli_experiment_writes_and_resumes(tmp_path, capsys):
     assert main(args) == 0  # a rerun finds both runs finished
     assert stamp == [f.stat().st_mtime_ns for f in files]
     assert "| masspoint-goal | bc | 2 |" in capsys.readouterr().out
+
+
+def _leaves(d, prefix=()):
+    for k, v in d.items():
+        if isinstance(v, dict) and v:
+            yield from _leaves(v, prefix + (k,))
+        else:
+            yield prefix + (k,), v
+
+
+def _changed(value):
+    if isinstance(value, bool):
+        return not value
+    if isinstance(value, (int, float)):
+        return value + 1
+    if isinstance(value, str):
+        return value + "x"
+    if value is None:
+        return 0
+    return (value or []) + [0]
+
+
+@pytest.mark.parametrize("method", ["ours", "ppo", "bc"])
+def test_every_setting_of_a_run_is_in_its_run_id(method):
+    import copy
+
+    from goalmap.experiments import Run
+
+    (run,) = plan_runs("data-efficiency", "full", tasks=["masspoint-traj"], methods=[method], seeds=[0])
+    assert {"task", "demonstrator"} <= set(run.settings)
+    assert {"ours": "follower", "ppo": "ppo", "bc": "bc"}[method] in run.settings
+    leaves = list(_leaves(run.settings))
+    assert len(leaves) > 20
+    for path, value in leaves:
+        settings = copy.deepcopy(run.settings)
+        node = settings
+        for key in path[:-1]:
+            node = node[key]
+        node[path[-1]] = _changed(value)
+        other = Run(run.experiment, run.task, run.method, run.seed, run.profile, run.config, settings)
+        assert other.run_id != run.run_id, path
+
+
+def test_a_changed_default_makes_new_runs(monkeypatch):
+    from dataclasses import replace
+
+    from goalmap import profiles
+    from goalmap.baselines import ppo
+
+    before = {r.method: r.run_id for r in plan_runs("data-efficiency", "full", tasks=["masspoint-traj"], seeds=[0])}
+    full = profiles.PROFILES["full"]
+    monkeypatch.setitem(profiles.PROFILES, "full", replace(full, encoders={"gru-autoencoder": {"max_trajectories": 20_000}}))
+    monkeypatch.setattr(ppo.PPOConfig, "for_task", classmethod(lambda cls, task: cls(n_epochs=3)))
+    after = {r.method: r.run_id for r in plan_runs("data-efficiency", "full", tasks=["masspoint-traj"], seeds=[0])}
+    assert after["ours"] != before["ours"] and after["ppo"] != before["ppo"]
+    assert after["bc"] == before["bc"]
+    (run,) = plan_runs("data-efficiency", "full", tasks=["masspoint-traj"], methods=["ours"], seeds=[0])
+    monkeypatch.setitem(profiles.PROFILES, "full", full)
+    with pytest.raises(ValueError, match="other settings"):
+        execute(run)  # planned under other defaults than the code now has: refused

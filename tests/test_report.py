@@ -14,8 +14,8 @@ def _write(tmp_path, experiment, task, curves):
         pts = [{"steps": x, "score": y * (1 + 0.01 * run.seed)} for x, y in curves[run.method]]
         write_json_atomic(run.path(tmp_path), {
             "experiment": experiment, "task": task, "method": run.method, "seed": run.seed, "profile": "full",
-            "config": run.config, "curve": pts, "goalmap_version": "0", "wall_time_s": 1.0,
-            "run_id": run.run_id})
+            "config": run.config, "settings": run.settings, "curve": pts, "goalmap_version": "0",
+            "wall_time_s": 1.0, "run_id": run.run_id})
 
 
 GRID = [1_000, 10_000, 100_000]

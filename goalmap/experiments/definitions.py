@@ -27,6 +27,7 @@ at the end of this module.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 
 import numpy as np
@@ -211,6 +212,38 @@ def run_noise_ablation(task_name: str, method: str, seed: int, profile: str, cfg
     return _follower_curve(task, buffer, demos, cfg.grid, seed, profile)
 
 
+# -- the settings a run depends on ------------------------------------------------------
+
+def method_settings(task_name: str, method: str, profile: str) -> dict:
+    """Every setting of a run of ``method`` on ``task_name`` besides the experiment's config.
+
+    The task (layout, physics, instructions, success threshold, demonstrator)
+    and the method's own: for ours, the follower (its encoder's complete
+    settings included) and the Goal Exploration Process; for PPO and BC
+    their hyperparameters. Recorded in every result and hashed into its run
+    id, so a changed default makes new runs.
+    """
+    from dataclasses import asdict
+
+    from goalmap.baselines.bc import BCConfig
+    from goalmap.baselines.ppo import PPOConfig
+    from goalmap.exploration import GEPConfig
+    from goalmap.profiles import get_profile
+
+    task = make_task(task_name)
+    out = {"task": task.identity(), "demonstrator": asdict(task.demo_config)}
+    if method.startswith("ours"):
+        from goalmap.follower import FollowerConfig
+
+        out["follower"] = FollowerConfig(encoders=get_profile(profile).encoders).resolved(task)
+        out["exploration"] = asdict(GEPConfig())
+    elif method == "ppo":
+        out["ppo"] = PPOConfig.for_task(task).to_dict()
+    elif method == "bc":
+        out["bc"] = BCConfig().to_dict()
+    return json.loads(json.dumps(out))
+
+
 # -- the records ------------------------------------------------------------------------
 
 DATA_EFFICIENCY = register_experiment(Experiment(
@@ -219,7 +252,7 @@ DATA_EFFICIENCY = register_experiment(Experiment(
     units={"bc": "demonstration steps"},
     configs={"quick": DataEfficiencyConfig(grid=(500, 1_000, 2_000), demos_per_instruction=3, bc_demos=(1, 3)),
              "full": DataEfficiencyConfig()},
-    methods=METHODS, runner=run_data_efficiency, chapter="notebooks/06_data_efficiency",
+    methods=METHODS, runner=run_data_efficiency, chapter="notebooks/06_data_efficiency", settings=method_settings,
 ))
 
 INSTRUCTION_SWAP = register_experiment(Experiment(
@@ -229,7 +262,7 @@ INSTRUCTION_SWAP = register_experiment(Experiment(
     configs={"quick": InstructionSwapConfig(pretrain_steps=2_000, demos_per_instruction=3, adapt_demos=(1, 3),
                                             ppo_adapt_grid=(500, 1_000)),
              "full": InstructionSwapConfig(pretrain_steps=20_000)},
-    methods=METHODS, runner=run_instruction_swap, chapter="notebooks/07_instruction_swap",
+    methods=METHODS, runner=run_instruction_swap, chapter="notebooks/07_instruction_swap", settings=method_settings,
 ))
 
 ACTION_SWAP = register_experiment(Experiment(
@@ -239,7 +272,7 @@ ACTION_SWAP = register_experiment(Experiment(
     configs={"quick": ActionSwapConfig(pretrain_steps=2_000, grid=(500, 1_000, 2_000), demos_per_instruction=3,
                                        bc_demos=(1, 3)),
              "full": ActionSwapConfig(pretrain_steps=20_000)},
-    methods=METHODS, runner=run_action_swap, chapter="notebooks/08_action_swap",
+    methods=METHODS, runner=run_action_swap, chapter="notebooks/08_action_swap", settings=method_settings,
 ))
 
 NOISE_ABLATION = register_experiment(Experiment(
@@ -248,5 +281,5 @@ NOISE_ABLATION = register_experiment(Experiment(
     configs={"quick": NoiseAblationConfig(grid=(500, 1_000, 2_000), demos_per_instruction=3),
              "full": NoiseAblationConfig()},
     methods=tuple(f"ours-sigma{s}" for s in NoiseAblationConfig().sigmas),
-    runner=run_noise_ablation, chapter="notebooks/09_noise_ablation",
+    runner=run_noise_ablation, chapter="notebooks/09_noise_ablation", settings=method_settings,
 ))

@@ -45,6 +45,9 @@ class Experiment:
     """The unit of each method's steps where it is not environment steps, e.g. ``{"bc": "demonstration steps"}``."""
     tasks: tuple | None = None
     """The tasks it runs on (``None``: every registered task)."""
+    settings: Callable | None = None
+    """``settings(task_name, method, profile) -> dict``: every setting a run depends on besides the
+    config (the task's layout, the method's hyperparameters), recorded and hashed into its run id."""
 
     def __post_init__(self):
         if not self.name or not isinstance(self.name, str):

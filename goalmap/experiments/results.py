@@ -33,7 +33,7 @@ RESULT_KEYS = {
     "curve": list, "goalmap_version": str, "wall_time_s": float, "run_id": str,
 }
 #: Keys a results file may hold besides (results made before provenance was recorded lack them).
-OPTIONAL_KEYS = {"provenance": dict}
+OPTIONAL_KEYS = {"provenance": dict, "settings": dict}
 
 
 @dataclass(frozen=True)
@@ -51,13 +51,19 @@ class Run:
     profile: str
     """``quick`` or ``full``."""
     config: dict = field(default_factory=dict, hash=False, compare=False)
-    """Everything else the run depends on (budgets, grids, hyperparameters), JSON-able."""
+    """The experiment's config (budgets, grids), JSON-able: what its runner is called with."""
+    settings: dict = field(default_factory=dict, hash=False, compare=False)
+    """Every other setting the run depends on, JSON-able: the task (layout, physics, instructions)
+    and the method's (follower, exploration, PPO or BC). Recorded and hashed, so that a changed
+    default makes a new run."""
 
     @property
     def run_id(self) -> str:
-        """``<task>-<method>-s<seed>-<hash>``: the hash covers the whole run, config included."""
-        blob = json.dumps([self.experiment, self.task, self.method, self.seed, self.profile, self.config],
-                          sort_keys=True, default=str)
+        """``<task>-<method>-s<seed>-<hash>``: the hash covers the whole run, config and settings included."""
+        fields_ = [self.experiment, self.task, self.method, self.seed, self.profile, self.config]
+        if self.settings:
+            fields_.append(self.settings)
+        blob = json.dumps(fields_, sort_keys=True, default=str)
         digest = hashlib.sha256(blob.encode()).hexdigest()[:10]
         return f"{self.task}-{self.method}-s{self.seed}-{digest}"
 
@@ -69,7 +75,7 @@ class Run:
     def of(cls, record: dict) -> "Run":
         """The run a result record says it is."""
         return cls(record["experiment"], record["task"], record["method"], record["seed"], record["profile"],
-                   record["config"])
+                   record["config"], record.get("settings") or {})
 
 
 def _finite(x) -> bool:

@@ -272,7 +272,9 @@ def plan_runs(name: str, profile: str, *, tasks=None, methods=None, seeds=None) 
     for m in methods:
         if m not in exp.methods:
             raise ValueError(f"method must be one of {exp.methods} for {name}, got {m!r}")
-    return [Run(name, t, m, int(s), profile, config_dict(cfg)) for t in tasks for m in methods for s in seeds]
+    settings = {(t, m): exp.settings(t, m, profile) if exp.settings else {} for t in tasks for m in methods}
+    return [Run(name, t, m, int(s), profile, config_dict(cfg), settings[t, m])
+            for t in tasks for m in methods for s in seeds]
 
 
 def execute(run: Run) -> list:
@@ -281,5 +283,10 @@ def execute(run: Run) -> list:
 
     torch.set_num_threads(1)  # one run per core
     exp = get_experiment(run.experiment)
+    if exp.settings is not None:
+        now = json.loads(json.dumps(exp.settings(run.task, run.method, run.profile)))
+        if now != run.settings:
+            raise ValueError(f"run {run.run_id} was planned with other settings than this code has "
+                             f"(plan the runs again with plan_runs)")
     cfg = config_from_dict(type(exp.config(run.profile)), run.config)
     return exp.runner(run.task, run.method, run.seed, run.profile, cfg)
