@@ -340,13 +340,20 @@ class Buffer:
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"no buffer file at {path}")
+        bad = f"{path} is not a goalmap buffer file"
         try:
-            with np.load(path, allow_pickle=False) as z:
+            z = np.load(path, allow_pickle=False)
+        except (zipfile.BadZipFile, EOFError, OSError, ValueError) as exc:  # not an .npz (a .npy, an image...)
+            raise ValueError(f"{bad}, or it is truncated or corrupted ({type(exc).__name__})") from exc
+        if not isinstance(z, np.lib.npyio.NpzFile):
+            raise ValueError(f"{bad} (a single array, not an .npz archive)")
+        try:
+            with z:
                 if "header" not in z.files:
-                    raise ValueError(f"{path} is not a goalmap buffer file (no header)")
+                    raise ValueError(f"{bad} (no header)")
                 header = json.loads(str(z["header"][()]))
                 if not isinstance(header, dict) or header.get("format") != FORMAT_NAME:
-                    raise ValueError(f"{path} is not a goalmap buffer file (format {header.get('format')!r})")
+                    raise ValueError(f"{bad} (its header is not a goalmap buffer's)")
                 if header.get("version") != FORMAT_VERSION:
                     raise ValueError(
                         f"{path} has buffer format version {header.get('version')!r}; "

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import io
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -33,6 +34,64 @@ def _positive_int(text: str) -> int:
     return value
 
 
+#: Figure formats ``--figure`` accepts (Matplotlib's Agg and vector backends).
+FIGURE_SUFFIXES = (".png", ".svg", ".pdf", ".jpg", ".jpeg")
+
+
+def check_output_dir(path: Path | None, flag: str, *, follower: bool = False) -> None:
+    """Refuse, before any compute, an output folder that cannot be written.
+
+    ``path`` must be a folder or not exist yet, with a writable folder above
+    it; with ``follower``, a folder holding other files than a saved follower
+    is refused too (a save replaces the folder whole).
+    """
+    if path is None:
+        return
+    if path.exists() and not path.is_dir():
+        raise ValueError(f"{flag} {str(path)!r} is a file, not a folder")
+    if follower and path.is_dir() and any(path.iterdir()) and not (path / "follower.json").is_file():
+        raise ValueError(f"{flag} {str(path)!r} holds files that are not a saved follower: give a new or empty folder")
+    probe = path if path.exists() else next((p for p in path.parents if p.exists()), Path("."))
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise ValueError(f"{flag} {str(path)!r}: cannot write in {str(probe)!r}")
+
+
+def check_output_file(path: Path | None, flag: str, suffixes=FIGURE_SUFFIXES) -> None:
+    """Refuse, before any compute, an output file of an unknown kind or in a place that cannot be written."""
+    if path is None:
+        return
+    if path.suffix.lower() not in suffixes:
+        raise ValueError(f"{flag} {str(path)!r} must end in one of {', '.join(suffixes)}")
+    if path.is_dir():
+        raise ValueError(f"{flag} {str(path)!r} is a folder, not a file")
+    check_output_dir(path.parent, f"the folder of {flag}")
+
+
+def _available_memory() -> int | None:
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) * 1024
+    except (OSError, ValueError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def check_memory(task, budget_steps: int, demos: int) -> None:
+    """Refuse, before exploring, a request whose buffer and demonstrations cannot fit in memory."""
+    steps = task.max_steps + 1
+    per_entry = steps * 2 * 4 + (task.param_dim + task.goal_dim) * 8 + 16  # obs, params, goal, length
+    need = 2 * budget_steps * per_entry  # every entry may take one step; storage grows by doubling
+    need += task.n_instructions * demos * (steps * 2 * 4 + task.max_steps * task.act_dim * 4 + 16)
+    have = _available_memory()
+    if have is not None and need > have:
+        raise ValueError(f"--budget-steps {budget_steps:,} and --demos {demos:,} need up to {need / 2**30:.1f} GiB; "
+                         f"{have / 2**30:.1f} GiB are available")
+
+
 def _points(text: str) -> list:
     try:
         points = json.loads(text)
@@ -46,7 +105,10 @@ def add_follow_parser(sub) -> None:
     """The ``follow`` subcommand's arguments."""
     p = sub.add_parser("follow", help="explore, fit the follower, follow every instruction",
                        description="Explore TASK with the Goal Exploration Process, fit the instruction "
-                                   "follower on demonstrations, follow every instruction and report the scores.")
+                                   "follower on demonstrations, follow every instruction and report the scores.",
+                       epilog="example: goalmap follow masspoint-goal --budget-steps 10000 --demos 5 "
+                              "--save runs/masspoint-goal",
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("task", choices=task_names(), metavar="TASK", help=f"one of {', '.join(task_names())}")
     p.add_argument("--budget-steps", type=_positive_int, required=True,
                    help="environment steps of the exploration (GEP)")
@@ -79,6 +141,10 @@ def run_follow(args, out=None) -> int:
     from goalmap.tasks import make_task
 
     task = make_task(args.task, targets=args.targets, waypoints=args.waypoints)
+    # every output is checked before any compute
+    check_output_dir(args.save, "--save", follower=True)
+    check_output_file(args.figure, "--figure")
+    check_memory(task, args.budget_steps, args.demos)
     progress = not args.quiet
     t0 = time.perf_counter()
     buffer = explore(task, args.budget_steps, seed=args.seed, progress=progress)
@@ -100,6 +166,13 @@ def run_follow(args, out=None) -> int:
     print(f"mean score {scores.mean():.4f}, success {success.mean():.0%} "
           f"(threshold {task.success_threshold})", file=out)
 
+    if args.save:  # saved before the figure is drawn: a failing figure cannot lose the follower
+        follower.save(args.save)
+        result = {"task": task.name, "budget_steps": args.budget_steps, "demos": args.demos, "seed": args.seed,
+                  "search": args.search, "scores": scores.tolist(), "success": success.tolist(),
+                  "meanings": list(task.meanings)}
+        write_bytes_atomic(args.save / "scores.json", json.dumps(result, indent=1).encode())
+        print(f"follower saved in {args.save}", file=out)
     figure = args.figure or (args.save / "follow.png" if args.save else Path(f"follow-{task.name}.png"))
     fig = Figure(figsize=(2.4 * min(5, task.n_instructions), 2.6 * int(np.ceil(task.n_instructions / 5))))
     axes = fig.subplots(int(np.ceil(task.n_instructions / 5)), min(5, task.n_instructions), squeeze=False)
@@ -110,29 +183,31 @@ def run_follow(args, out=None) -> int:
     fig.savefig(buf, dpi=120, format=figure.suffix.lstrip(".") or "png")
     write_bytes_atomic(figure, buf.getvalue())
     print(f"figure: {figure}", file=out)
-    if args.save:
-        follower.save(args.save)
-        result = {"task": task.name, "budget_steps": args.budget_steps, "demos": args.demos, "seed": args.seed,
-                  "search": args.search, "scores": scores.tolist(), "success": success.tolist(),
-                  "meanings": list(task.meanings)}
-        write_bytes_atomic(args.save / "scores.json", json.dumps(result, indent=1).encode())
-        print(f"follower saved in {args.save}", file=out)
     return 0
 
 
 #: Subcommands: name -> (add its parser, run it). Further subcommands register here.
 def add_experiment_parser(sub) -> None:
     """``goalmap experiment NAME --profile quick|full [--task T ...] [--method M ...] [--seeds ...]``."""
-    from goalmap.experiments import experiment_names
+    from goalmap.experiments import experiment_names, get_experiment
 
+    lines = [f"  {n}: {get_experiment(n).heading}; methods {', '.join(get_experiment(n).methods)}"
+             for n in experiment_names()]
     p = sub.add_parser("experiment", help="run (or resume) a sweep of one of the paper's experiments",
-                       description="Run every (task, method, seed) of an experiment in independent processes; "
-                                   "each finished run is written to RESULTS/<experiment>/<run-id>.json and "
-                                   "skipped by a rerun.")
-    p.add_argument("name", choices=experiment_names(), help="the experiment")
+                       description="Run every (task, method, seed) of an experiment, JOBS at a time (in "
+                                   "worker processes; in this process with --jobs 1); each finished run is "
+                                   "written to RESULTS/<experiment>/<run-id>.json and skipped by a rerun.",
+                       epilog="experiments:\n" + "\n".join(lines) + f"\ntasks: {', '.join(task_names())}\n\n"
+                              "example: goalmap experiment data-efficiency --profile quick --task masspoint-goal "
+                              "--method ours --jobs 2",
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("name", choices=experiment_names(), metavar="NAME",
+                   help=f"the experiment: {', '.join(experiment_names())}")
     p.add_argument("--profile", choices=("quick", "full"), default="quick", help="budgets (default: quick)")
-    p.add_argument("--task", nargs="+", dest="tasks", default=None, help="tasks (default: all four)")
-    p.add_argument("--method", nargs="+", dest="methods", default=None, help="methods (default: all)")
+    p.add_argument("--task", nargs="+", dest="tasks", default=None, metavar="TASK",
+                   help=f"tasks (default: all of the experiment's; {', '.join(task_names())})")
+    p.add_argument("--method", nargs="+", dest="methods", default=None, metavar="METHOD",
+                   help="methods (default: all of the experiment's, listed below)")
     p.add_argument("--seeds", nargs="+", type=int, default=None, help="seeds (default: the profile's)")
     p.add_argument("--jobs", type=_positive_int, default=None, help="parallel runs (default: the core count)")
     p.add_argument("--results", default="results", help="results folder (default: results)")
@@ -145,6 +220,7 @@ def run_experiment(args, out=None) -> int:
     from goalmap.experiments import execute, load_results_file, plan_runs, run_sweep, threshold_markdown
 
     runs = plan_runs(args.name, args.profile, tasks=args.tasks, methods=args.methods, seeds=args.seeds)
+    check_output_dir(Path(args.results), "--results")
     paths = run_sweep(runs, execute, results_dir=args.results, jobs=args.jobs, progress=not args.quiet)
     print(threshold_markdown([load_results_file(p) for p in paths]), file=out)
     return 0
@@ -155,7 +231,8 @@ def add_report_parser(sub) -> None:
     p = sub.add_parser("report", help="the reproduction report of the full-profile results",
                        description="Compute the steps to threshold of every experiment, task and method, and "
                                    "the verdict of every claim of the paper, from the full-profile results in "
-                                   "RESULTS; print them and write RESULTS/summary.json.")
+                                   "RESULTS; print them and write RESULTS/summary.json.",
+                       epilog="example: goalmap report --results results")
     p.add_argument("--results", default="results", help="results folder (default: results)")
 
 
@@ -192,8 +269,12 @@ COMMANDS = {
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``goalmap`` argument parser, one subparser per entry of :data:`COMMANDS`."""
+    from goalmap.version import __version__
+
     parser = argparse.ArgumentParser(prog="goalmap",
-                                     description="Mapping instructions to robot policies through goals.")
+                                     description="Mapping instructions to robot policies through goals.",
+                                     epilog="run 'goalmap COMMAND --help' for a command's options and an example")
+    parser.add_argument("--version", action="version", version=f"goalmap {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for add, _ in COMMANDS.values():
         add(sub)

@@ -34,9 +34,10 @@ from __future__ import annotations
 import copy
 import json
 import pickle
+import shutil
 import zipfile
 import zlib
-from dataclasses import asdict, dataclass, field, is_dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -44,95 +45,19 @@ import torch
 
 from goalmap import gsp
 from goalmap.buffer import Buffer
-from goalmap.cem import CEMConfig, CEMResult, cem
-from goalmap.checks import check_bool, check_choice, check_instance, check_positive_int, check_seed
-from goalmap.distance import DistanceConfig, DistanceFunction, GoalIndex, fit_distance
+from goalmap.cem import CEMResult, cem
+from goalmap.checks import check_choice, check_seed
+from goalmap.distance import DistanceFunction, GoalIndex, fit_distance
 from goalmap.encoders import Encoder, get_encoder
-from goalmap.io import atomic_writer, write_bytes_atomic
+from goalmap.follower_config import SEARCHES, FollowerConfig
+from goalmap.io import atomic_writer, new_dir, replace_dir, sha256_file, write_bytes_atomic
 from goalmap.trajectories import Trajectories
 
 FORMAT_NAME = "goalmap.InstructionFollower"
 FORMAT_VERSION = 2
 """Version 2 names the encoder in the saved state; version 1 files (``"kind"``) are still read."""
-SEARCHES = ("cem", "enumerate")
 #: Encoder names of version-1 files, by their ``"kind"``.
 _V1_ENCODERS = {"goal": "final-observation", "traj": "gru-autoencoder"}
-
-
-@dataclass(frozen=True)
-class FollowerConfig:
-    """Everything the follower's training and search depend on (ours unless said otherwise)."""
-
-    search: str = "cem"
-    """Goal search: ``"cem"`` (Algorithm 2, then the nearest buffer goal) or ``"enumerate"`` (over the buffer)."""
-    encoder: str | None = None
-    """The trajectory encoder ``f`` by its registered name (:func:`goalmap.encoders.get_encoder`);
-    ``None``: the task's default (``task.encoder``: ``f_goal`` or ``f_traj``)."""
-    encoders: dict = field(default_factory=dict)
-    """Settings per encoder name: a dict of fields of that encoder's ``Config`` (or a ``Config``),
-    overriding its defaults, e.g. ``{"gru-autoencoder": {"epochs": 15}}``."""
-    distance: DistanceConfig = field(default_factory=DistanceConfig)
-    """``Dist_phi``'s architecture and training (Algorithm 1)."""
-    cem: CEMConfig = field(default_factory=CEMConfig)
-    """The cross-entropy method's settings (Algorithm 2)."""
-    enumerate_index: bool = True
-    """Enumerate with :class:`goalmap.distance.GoalIndex` (exact branch and bound, ours); ``False``
-    scores every buffer goal through :func:`goalmap.gsp.enumerate_policies`. Both return the same entries."""
-    enumerate_chunk: int = 8192
-    """Buffer goals scored per call when every goal is scored (bounds memory on a large buffer)."""
-
-    def __post_init__(self):
-        check_choice(self.search, "search", SEARCHES)
-        for name, cls in (("distance", DistanceConfig), ("cem", CEMConfig)):
-            check_instance(getattr(self, name), name, cls)
-        if self.encoder is not None and not isinstance(self.encoder, str):
-            raise TypeError(f"encoder must be an encoder's name or None, got {self.encoder!r}")
-        check_instance(self.encoders, "encoders", dict, "dict of encoder name -> settings")
-        settings = {}
-        for name, value in self.encoders.items():
-            if is_dataclass(value):
-                value = asdict(value)
-            if not isinstance(name, str) or not isinstance(value, dict):
-                raise TypeError(f"encoders must map encoder names to dicts of settings, got {name!r}: {value!r}")
-            settings[name] = {k: list(v) if isinstance(v, tuple) else v for k, v in value.items()}
-        object.__setattr__(self, "encoders", settings)
-        check_bool(self.enumerate_index, "enumerate_index")
-        check_positive_int(self.enumerate_chunk, "enumerate_chunk")
-
-    def to_dict(self) -> dict:
-        """The settings as a JSON-ready nested dict."""
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "FollowerConfig":
-        """The inverse of :meth:`to_dict` (also reads version-1 files' ``autoencoder`` settings)."""
-        d = dict(d)
-        if "autoencoder" in d:  # version 1
-            d["encoders"] = {"gru-autoencoder": d.pop("autoencoder")}
-        return cls(distance=DistanceConfig(**d.pop("distance")), cem=CEMConfig(**d.pop("cem")), **d)
-
-    def resolved(self, task) -> dict:
-        """:meth:`to_dict` with the encoder ``task`` gets and its complete settings (what a run depends on)."""
-        name = self.encoder_for(task)
-        cfg = self.encoder_config(name)
-        return {**self.to_dict(), "encoder": name, "encoder_config": None if cfg is None else asdict(cfg)}
-
-    def encoder_for(self, task) -> str:
-        """The encoder's name for ``task``: :attr:`encoder`, or the task's default."""
-        return self.encoder if self.encoder is not None else task.encoder
-
-    def encoder_config(self, name: str):
-        """The settings of encoder ``name``: its ``Config`` with :attr:`encoders` ``[name]`` applied."""
-        cls = get_encoder(name)
-        overrides = self.encoders.get(name, {})
-        if cls.Config is None:
-            if overrides:
-                raise ValueError(f"encoder {name!r} has no settings, got {overrides!r}")
-            return None
-        try:
-            return cls.Config(**overrides)
-        except TypeError as exc:
-            raise ValueError(f"encoders[{name!r}] holds settings {cls.Config.__name__} does not have: {exc}") from exc
 
 
 @dataclass
@@ -282,7 +207,7 @@ class InstructionFollower:
             "code_dim": int(task.code_dim), "goal_dim": int(task.goal_dim), "param_dim": int(task.param_dim),
             "goal_bounds": [np.asarray(b, dtype=np.float64).tolist() for b in task.goal_bounds],
             "n_demos": int(len(idx)), "seed": int(seed), "buffer_entries": int(len(self.buffer)),
-            "buffer_steps": int(self.buffer.steps),
+            "buffer_steps": int(self.buffer.steps), "task": task.identity(),
         }
 
     def fit_distance(self, task, demos, *, seed: int = 0) -> "InstructionFollower":
@@ -316,6 +241,10 @@ class InstructionFollower:
         new.buffer = buffer
         new.info = dict(self.info, buffer_entries=int(len(buffer)), buffer_steps=int(buffer.steps),
                         param_dim=int(buffer.param_dim))
+        if task is not None:
+            new.info["task"] = task.identity()
+        else:
+            new.info.pop("task", None)  # a buffer of another body: the task it follows is not known
         return new
 
     # -- following ---------------------------------------------------------------------
@@ -391,6 +320,8 @@ class InstructionFollower:
         if task.param_dim != self.buffer.param_dim:
             raise ValueError(f"task {task.name!r} controllers have {task.param_dim} parameters, the buffer's "
                              f"have {self.buffer.param_dim}")
+        if isinstance(self.info.get("task"), dict):
+            task.check_same(self.info["task"], "this follower")  # the same layout, body and instructions
         params = self.policy_for(task.instructions, search=search, seed=seed)
         trajectories = task.rollout(params)
         return task.score(trajectories, np.arange(task.n_instructions)), trajectories
@@ -401,25 +332,39 @@ class InstructionFollower:
 
     # -- files -------------------------------------------------------------------------
     def save(self, path) -> Path:
-        """Write the follower to the directory ``path`` (created if needed); returns it."""
+        """Write the follower to the directory ``path``; returns it.
+
+        The files are written to a new folder beside ``path``, which then
+        replaces ``path`` in one step (:func:`goalmap.io.replace_dir`): a
+        failure at any point leaves the previous save as it was.
+        ``follower.json`` records the sha256 of every other file, checked by
+        :meth:`load`. A ``path`` that holds other files than a saved follower
+        is refused, so that nothing else is ever replaced.
+        """
         self._need_fit()
         path = Path(path)
-        path.mkdir(parents=True, exist_ok=True)
-        # an older save here stops being one before any of its files is replaced
-        for stale in ("follower.json", "encoder.pt"):
-            (path / stale).unlink(missing_ok=True)
-        self.buffer.save(path / "buffer.npz")
-        _torch_save_atomic(self.distance.net.state_dict(), path / "distance.pt")
-        weights = self.encoder.weights()
-        if weights is not None:
-            _torch_save_atomic(weights, path / "encoder.pt")
-        header = {
-            "format": FORMAT_NAME, "version": FORMAT_VERSION, "config": self.config.to_dict(),
-            "info": self.info, "distance": self.distance.state(),
-            "encoder": self.encoder.state(),
-        }
-        text = json.dumps(header, indent=1, sort_keys=True, allow_nan=False)
-        write_bytes_atomic(path / "follower.json", text.encode())
+        if path.exists() and not path.is_dir():
+            raise ValueError(f"path {path} exists and is not a directory")
+        if path.is_dir() and any(path.iterdir()) and not (path / "follower.json").is_file():
+            raise ValueError(f"path {path} holds files that are not a saved follower: give a new or empty directory")
+        tmp = new_dir(path)
+        try:
+            self.buffer.save(tmp / "buffer.npz")
+            _torch_save_atomic(self.distance.net.state_dict(), tmp / "distance.pt")
+            weights = self.encoder.weights()
+            if weights is not None:
+                _torch_save_atomic(weights, tmp / "encoder.pt")
+            header = {
+                "format": FORMAT_NAME, "version": FORMAT_VERSION, "config": self.config.to_dict(),
+                "info": self.info, "distance": self.distance.state(), "encoder": self.encoder.state(),
+                "files": {f.name: sha256_file(f) for f in sorted(tmp.iterdir())},
+            }
+            text = json.dumps(header, indent=1, sort_keys=True, allow_nan=False)
+            write_bytes_atomic(tmp / "follower.json", text.encode())
+            replace_dir(tmp, path)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
         return path
 
     @classmethod
@@ -427,7 +372,8 @@ class InstructionFollower:
         """Read a follower written by :meth:`save`.
 
         ``FileNotFoundError`` for a missing directory or file, ``ValueError``
-        for a truncated, corrupted or mismatched one.
+        for a truncated, corrupted or mismatched one: a file whose sha256 is
+        not the one recorded, or weights that are not finite.
         """
         path = Path(path)
         meta = path / "follower.json"
@@ -444,6 +390,15 @@ class InstructionFollower:
         if header.get("version") not in (1, FORMAT_VERSION):
             raise ValueError(f"{meta} has format version {header.get('version')!r}; this goalmap reads "
                              f"versions 1 to {FORMAT_VERSION}")
+        for key in ("config", "info", "distance", "encoder") + (("files",) if header["version"] >= 2 else ()):
+            if not isinstance(header.get(key), dict):
+                raise ValueError(f"{meta} is inconsistent: {key!r} must be a JSON object, got {header.get(key)!r}")
+        for name, digest in header.get("files", {}).items():
+            f = path / name
+            if not f.is_file():
+                raise FileNotFoundError(f"missing {name} in {path}")
+            if sha256_file(f) != digest:
+                raise ValueError(f"{f} is truncated or corrupted: its sha256 is not the one recorded in follower.json")
         try:
             config = FollowerConfig.from_dict(header["config"])
             follower = cls(config, progress=progress)
@@ -478,9 +433,16 @@ def _torch_save_atomic(state_dict: dict, path: Path) -> None:
 
 
 def _torch_load(path: Path) -> dict:
+    """A state dict saved with :func:`_torch_save_atomic`, read with ``weights_only=True``; finite weights only."""
     if not path.is_file():
         raise FileNotFoundError(f"missing {path.name} in {path.parent}")
     try:
-        return torch.load(path, map_location="cpu", weights_only=True)
+        state = torch.load(path, map_location="cpu", weights_only=True)
     except (RuntimeError, EOFError, zipfile.BadZipFile, pickle.UnpicklingError, OSError) as exc:
         raise ValueError(f"{path} is truncated or corrupted: {exc}") from exc
+    if not isinstance(state, dict):
+        raise ValueError(f"{path} does not hold a state dict")
+    for key, value in state.items():
+        if isinstance(value, torch.Tensor) and value.is_floating_point() and not bool(torch.isfinite(value).all()):
+            raise ValueError(f"{path} is corrupted: its weights {key!r} are not finite")
+    return state

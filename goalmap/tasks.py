@@ -196,6 +196,9 @@ class Task:
             raise ValueError(f"params must have shape (n, {self.param_dim}), got {params.shape}")
         if not np.all(np.isfinite(params)):
             raise ValueError("params must be finite")
+        if params.size and np.abs(params).max() > np.finfo(np.float32).max:
+            raise ValueError(f"params must fit in float32 (the forward pass runs in float32): |params| reaches "
+                             f"{np.abs(params).max():.3g}")
         rng = None if seed is None else np.random.default_rng(seed)
         if len(params) == 0:
             return Trajectories(np.zeros((0, self.max_steps + 1, 2), np.float32), np.zeros(0, np.int64))
@@ -245,6 +248,8 @@ class Task:
     def score(self, trajectories: Trajectories, instruction_indices) -> np.ndarray:
         """The metric of each row for its instruction (lower is better)."""
         idx = np.asarray(instruction_indices)
+        if idx.size and not np.issubdtype(idx.dtype, np.integer):
+            raise TypeError(f"instruction_indices must be integers, got dtype {idx.dtype}")
         if idx.shape != (len(trajectories),):
             raise ValueError(
                 f"instruction_indices must have shape ({len(trajectories)},), got {idx.shape}"

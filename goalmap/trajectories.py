@@ -40,6 +40,9 @@ class Trajectories:
             raise ValueError(
                 f"obs must be (n, T + 1, d) and lengths (n,), got {self.obs.shape} and {self.lengths.shape}"
             )
+        if len(self.lengths) and (self.lengths.min() < 0 or self.lengths.max() > self.obs.shape[1] - 1):
+            raise ValueError(f"lengths must lie in [0, {self.obs.shape[1] - 1}] (the steps of each row), got "
+                             f"{self.lengths.min()} to {self.lengths.max()}")
 
     def __len__(self) -> int:
         return len(self.obs)

@@ -25,14 +25,15 @@ LAYERS = [
     ("tasks", {"goalmap.tasks"}),
     ("profiles", {"goalmap.profiles"}),
     ("the method", {"goalmap.exploration", "goalmap.buffer", "goalmap.gsp", "goalmap.encoders",
-                    "goalmap.distance", "goalmap.cem", "goalmap.follower", "goalmap.analysis"}),
+                    "goalmap.distance", "goalmap.cem", "goalmap.follower", "goalmap.follower_config",
+                    "goalmap.analysis"}),
     ("baselines", {"goalmap.baselines", "goalmap.baselines."}),
     ("experiments", {"goalmap.experiments", "goalmap.experiments.registry", "goalmap.experiments.runner",
                      "goalmap.experiments.summary", "goalmap.experiments.definitions",
                      "goalmap.experiments.results"}),
     ("plots", {"goalmap.plots", "goalmap.plots."}),
     ("report, chapters and CLI", {"goalmap.experiments.report", "goalmap.experiments.chapter", "goalmap.cli",
-                                  "goalmap"}),
+                                  "goalmap", "goalmap.__main__"}),
 ]
 
 

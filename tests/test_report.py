@@ -128,3 +128,17 @@ def test_committed_summary_matches_the_committed_results():
     path = PROJECT_ROOT / "results" / report.SUMMARY_FILE
     assert json.loads(path.read_text()) == json.loads(json.dumps(report.summary(PROJECT_ROOT / "results"))), \
         "results/summary.json is stale: run `goalmap report`"
+
+
+def test_report_names_the_files_it_skips(tmp_path, capsys):
+    from goalmap.cli import main
+    from goalmap.experiments import execute, run_sweep
+
+    runs = plan_runs("data-efficiency", "quick", tasks=["masspoint-goal"], methods=["bc"], seeds=[0])
+    (path,) = run_sweep(runs, execute, results_dir=tmp_path, jobs=1, progress=False)
+    broken = path.with_name("masspoint-goal-bc-s9-0000000000.json")
+    broken.write_text("{")
+    assert main(["report", "--results", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "skipped 2 results files" in out
+    assert f"{path}: quick-profile result" in out and f"{broken}: not valid" in out

@@ -33,14 +33,16 @@ REACHER_WAYPOINTS = _polar(0.18, [90, 270])
 
 
 def validate_layout(
-    points, *, name: str, low: float, high: float, start, min_start_distance: float
+    points, *, name: str, low: float, high: float, start, min_start_distance: float,
+    max_radius: float | None = None,
 ) -> np.ndarray:
     """Return ``points`` as a float64 ``(k, 2)`` array or raise a clear error.
 
     A layout is malformed when it is not a non-empty list of 2-D points, holds
-    a non-finite value, has a point outside ``[low, high]^2``, two coincident
-    points, or a point within ``min_start_distance`` of the start (an episode
-    would end before it began).
+    a non-finite value, has a point outside ``[low, high]^2`` (or, with
+    ``max_radius``, farther than that from the origin: an arm's reach), two
+    coincident points, or a point within ``min_start_distance`` of the start
+    (an episode would end before it began).
     """
     try:
         arr = np.array(points, dtype=np.float64)
@@ -52,6 +54,9 @@ def validate_layout(
         raise ValueError(f"{name} must be finite, got {arr.tolist()}")
     if np.any(arr < low) or np.any(arr > high):
         raise ValueError(f"{name} must lie inside [{low}, {high}]^2, got {arr.tolist()}")
+    if max_radius is not None and np.any(np.linalg.norm(arr, axis=1) > max_radius):
+        far = arr[np.linalg.norm(arr, axis=1) > max_radius]
+        raise ValueError(f"{name} {far.tolist()} lie beyond the reach {max_radius:.3f} from the base: unreachable")
     if len(arr) > 1:
         gaps = np.linalg.norm(arr[:, None] - arr[None], axis=-1) + np.eye(len(arr))
         if gaps.min() < 1e-9:

@@ -254,6 +254,7 @@ class MassPointGoalEnv(gym.Env, EzPickle):
         super().reset(seed=seed)
         pos, heading = start_states(self.cfg, 1, self.np_random)
         self._pos, self._heading, self._t = pos, heading, 0
+        self._ended = False
         self._path = [pos[0].copy()]
         dist = np.linalg.norm(self.targets - pos[0], axis=1)
         return pos[0].astype(np.float32), self._info(dist, False)
@@ -261,6 +262,8 @@ class MassPointGoalEnv(gym.Env, EzPickle):
     def step(self, action):
         if self._pos is None:
             raise RuntimeError("call reset() before step()")
+        if self._ended:
+            raise RuntimeError("the episode has ended: call reset() before step()")
         a = check_action(action, self.cfg.act_dim)
         self._pos, self._heading, hit_wall, touched = step(
             self.cfg, self.targets, self._pos, self._heading, a[None]
@@ -269,6 +272,7 @@ class MassPointGoalEnv(gym.Env, EzPickle):
         self._path.append(self._pos[0].copy())
         terminated = bool(hit_wall[0] or touched[0])
         truncated = (not terminated) and self._t >= self.cfg.max_steps
+        self._ended = terminated or truncated
         dist = np.linalg.norm(self.targets - self._pos[0], axis=1)
         return self._pos[0].astype(np.float32), 0.0, terminated, truncated, self._info(dist, hit_wall[0])
 

@@ -102,12 +102,12 @@ class ReacherGoalEnv(MujocoEnv, EzPickle):
         start = fingertip(START_QPOS, link_lengths(load_model()))
         self.targets = validate_layout(
             REACHER_TARGETS if targets is None else targets, name="targets", low=-reach,
-            high=reach, start=start, min_start_distance=r_touch,
+            high=reach, start=start, min_start_distance=r_touch, max_radius=reach,
         )
         if self.has_waypoints:
             self.waypoints = validate_layout(
                 REACHER_WAYPOINTS if waypoints is None else waypoints, name="waypoints",
-                low=-reach, high=reach, start=start, min_start_distance=0.0,
+                low=-reach, high=reach, start=start, min_start_distance=0.0, max_radius=reach,
             )
         elif waypoints is not None:
             raise ValueError("waypoints are only used by the trajectory task (ReacherTraj-v0)")
@@ -124,6 +124,7 @@ class ReacherGoalEnv(MujocoEnv, EzPickle):
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.lengths = link_lengths(self.model)
         self._t = 0
+        self._state = "new"  # "new" (never reset), "running" or "ended"
 
     def _tip(self) -> np.ndarray:
         return fingertip(self.data.qpos[:2], self.lengths)
@@ -147,10 +148,14 @@ class ReacherGoalEnv(MujocoEnv, EzPickle):
 
     def reset(self, *, seed=None, options=None):
         obs, _ = super().reset(seed=seed, options=options)
+        self._state = "running"
         tip = self._tip()
         return obs, self._info(tip, np.linalg.norm(self.targets - tip, axis=1))
 
     def step(self, action):
+        if self._state != "running":
+            raise RuntimeError("call reset() before step()" if self._state == "new" else
+                               "the episode has ended: call reset() before step()")
         a = check_action(action, 2)
         self.data.qacc_warmstart[:] = 0.0  # as the batched rollout: no warm start carried over
         self.do_simulation(controls(self.cfg, a[None])[0], self.frame_skip)
@@ -159,6 +164,8 @@ class ReacherGoalEnv(MujocoEnv, EzPickle):
         dist, touched = targets_touched(self.cfg, self.targets, tip[None])
         terminated = bool(touched[0])
         truncated = (not terminated) and self._t >= self.cfg.max_steps
+        if terminated or truncated:
+            self._state = "ended"
         return tip.astype(np.float32), 0.0, terminated, truncated, self._info(tip, dist[0])
 
 

@@ -1,0 +1,7 @@
+"""``python -m goalmap``: the command line (:mod:`goalmap.cli`)."""
+
+import sys
+
+from goalmap.cli import main
+
+sys.exit(main())

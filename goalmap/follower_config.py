@@ -1,0 +1,90 @@
+"""The settings of an :class:`~goalmap.follower.InstructionFollower`, in one frozen dataclass."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, is_dataclass
+
+from goalmap.cem import CEMConfig
+from goalmap.checks import check_bool, check_choice, check_instance, check_positive_int
+from goalmap.distance import DistanceConfig
+from goalmap.encoders import get_encoder
+
+SEARCHES = ("cem", "enumerate")
+
+__all__ = ["SEARCHES", "FollowerConfig"]
+
+
+@dataclass(frozen=True)
+class FollowerConfig:
+    """Everything the follower's training and search depend on (ours unless said otherwise)."""
+
+    search: str = "cem"
+    """Goal search: ``"cem"`` (Algorithm 2, then the nearest buffer goal) or ``"enumerate"`` (over the buffer)."""
+    encoder: str | None = None
+    """The trajectory encoder ``f`` by its registered name (:func:`goalmap.encoders.get_encoder`);
+    ``None``: the task's default (``task.encoder``: ``f_goal`` or ``f_traj``)."""
+    encoders: dict = field(default_factory=dict)
+    """Settings per encoder name: a dict of fields of that encoder's ``Config`` (or a ``Config``),
+    overriding its defaults, e.g. ``{"gru-autoencoder": {"epochs": 15}}``."""
+    distance: DistanceConfig = field(default_factory=DistanceConfig)
+    """``Dist_phi``'s architecture and training (Algorithm 1)."""
+    cem: CEMConfig = field(default_factory=CEMConfig)
+    """The cross-entropy method's settings (Algorithm 2)."""
+    enumerate_index: bool = True
+    """Enumerate with :class:`goalmap.distance.GoalIndex` (exact branch and bound, ours); ``False``
+    scores every buffer goal through :func:`goalmap.gsp.enumerate_policies`. Both return the same entries."""
+    enumerate_chunk: int = 8192
+    """Buffer goals scored per call when every goal is scored (bounds memory on a large buffer)."""
+
+    def __post_init__(self):
+        check_choice(self.search, "search", SEARCHES)
+        for name, cls in (("distance", DistanceConfig), ("cem", CEMConfig)):
+            check_instance(getattr(self, name), name, cls)
+        if self.encoder is not None and not isinstance(self.encoder, str):
+            raise TypeError(f"encoder must be an encoder's name or None, got {self.encoder!r}")
+        check_instance(self.encoders, "encoders", dict, "dict of encoder name -> settings")
+        settings = {}
+        for name, value in self.encoders.items():
+            if is_dataclass(value):
+                value = asdict(value)
+            if not isinstance(name, str) or not isinstance(value, dict):
+                raise TypeError(f"encoders must map encoder names to dicts of settings, got {name!r}: {value!r}")
+            settings[name] = {k: list(v) if isinstance(v, tuple) else v for k, v in value.items()}
+        object.__setattr__(self, "encoders", settings)
+        check_bool(self.enumerate_index, "enumerate_index")
+        check_positive_int(self.enumerate_chunk, "enumerate_chunk")
+
+    def to_dict(self) -> dict:
+        """The settings as a JSON-ready nested dict."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "FollowerConfig":
+        """The inverse of :meth:`to_dict` (also reads version-1 files' ``autoencoder`` settings)."""
+        d = dict(d)
+        if "autoencoder" in d:  # version 1
+            d["encoders"] = {"gru-autoencoder": d.pop("autoencoder")}
+        return cls(distance=DistanceConfig(**d.pop("distance")), cem=CEMConfig(**d.pop("cem")), **d)
+
+    def resolved(self, task) -> dict:
+        """:meth:`to_dict` with the encoder ``task`` gets and its complete settings (what a run depends on)."""
+        name = self.encoder_for(task)
+        cfg = self.encoder_config(name)
+        return {**self.to_dict(), "encoder": name, "encoder_config": None if cfg is None else asdict(cfg)}
+
+    def encoder_for(self, task) -> str:
+        """The encoder's name for ``task``: :attr:`encoder`, or the task's default."""
+        return self.encoder if self.encoder is not None else task.encoder
+
+    def encoder_config(self, name: str):
+        """The settings of encoder ``name``: its ``Config`` with :attr:`encoders` ``[name]`` applied."""
+        cls = get_encoder(name)
+        overrides = self.encoders.get(name, {})
+        if cls.Config is None:
+            if overrides:
+                raise ValueError(f"encoder {name!r} has no settings, got {overrides!r}")
+            return None
+        try:
+            return cls.Config(**overrides)
+        except TypeError as exc:
+            raise ValueError(f"encoders[{name!r}] holds settings {cls.Config.__name__} does not have: {exc}") from exc

@@ -1,0 +1,269 @@
+"""Faults and bad input: saved state cannot rot silently, outputs are checked before compute, clear errors.
+
+Each test is one fault tried on purpose (a flipped byte, a failing save, a
+killed writer, a wrong layout, a bad path, out-of-range input) and the
+behaviour the library guarantees for it. The runner's faults (a killed
+sweep, a corrupted result, concurrent sweeps) are in ``test_runner.py``.
+"""
+
+import json
+import os
+import stat
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import torch
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import goalmap
+from goalmap.buffer import Buffer
+from goalmap.distance import DistanceConfig
+from goalmap.experiments.results import read_result
+from goalmap.exploration import explore
+from goalmap.follower import FollowerConfig, InstructionFollower
+from goalmap.trajectories import Trajectories
+
+FAST = FollowerConfig(distance=DistanceConfig(epochs=3, batches_per_epoch=10, batch_size=128))
+
+
+@pytest.fixture(scope="module")
+def saved(tmp_path_factory):
+    """A small goal-task follower, saved once."""
+    task = goalmap.make_task("masspoint-goal")
+    buffer = explore(task, 2_000, seed=0)
+    follower = InstructionFollower(FAST).fit(task, buffer, task.demonstrate(2, seed=0), seed=0)
+    path = tmp_path_factory.mktemp("saved") / "follower"
+    follower.save(path)
+    return task, follower, path
+
+
+def _copy(path, tmp_path):
+    import shutil
+
+    out = tmp_path / "copy"
+    shutil.copytree(path, out)
+    return out
+
+
+# -- weights that rot ---------------------------------------------------------------------
+
+def test_every_flipped_byte_of_a_weight_file_is_refused(saved, tmp_path):
+    _, _, path = saved
+    copy = _copy(path, tmp_path)
+    data = (path / "distance.pt").read_bytes()
+    rng = np.random.default_rng(0)
+    for pos in rng.choice(len(data), size=40, replace=False):  # torch's zip reader checks no CRC
+        bad = bytearray(data)
+        bad[pos] ^= 0xFF
+        (copy / "distance.pt").write_bytes(bytes(bad))
+        with pytest.raises(ValueError, match="distance.pt"):
+            InstructionFollower.load(copy)
+    (copy / "distance.pt").write_bytes(data)
+    InstructionFollower.load(copy)  # the intact file loads
+
+
+def test_non_finite_weights_are_refused(saved, tmp_path):
+    task, follower, _ = saved
+    with torch.no_grad():
+        state = {k: v.clone() for k, v in follower.distance.net.state_dict().items()}
+        follower.distance.net.out.weight.fill_(float("nan"))
+    try:
+        follower.save(tmp_path / "nan")
+    finally:
+        follower.distance.net.load_state_dict(state)
+        follower.distance._weights = None
+    with pytest.raises(ValueError, match="not finite"):
+        InstructionFollower.load(tmp_path / "nan")
+
+
+# -- saves that fail ----------------------------------------------------------------------
+
+def test_a_save_that_fails_midway_leaves_the_old_save_whole(saved, tmp_path, monkeypatch):
+    task, follower, path = saved
+    copy = _copy(path, tmp_path)
+    before = {f.name: f.read_bytes() for f in copy.iterdir()}
+    import goalmap.follower as fmod
+
+    def boom(state, p):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(fmod, "_torch_save_atomic", boom)  # after buffer.npz is written
+    with pytest.raises(OSError, match="No space"):
+        follower.save(copy)
+    assert {f.name: f.read_bytes() for f in copy.iterdir()} == before  # untouched
+    assert [p.name for p in tmp_path.iterdir()] == ["copy"]  # no temporary folder left
+    back = InstructionFollower.load(copy)
+    assert np.array_equal(back.policy_for(task.instructions), follower.policy_for(task.instructions))
+
+
+def test_a_killed_writer_leaves_nothing_the_next_write_keeps(tmp_path):
+    task = goalmap.make_task("masspoint-goal")
+    buffer = explore(task, 300, seed=0)
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    stale = tmp_path / f".buffer.npz.{dead.pid}.abc.tmp"
+    stale.write_bytes(b"half a buffer")
+    mine = tmp_path / f".buffer.npz.{os.getpid()}.abc.tmp"  # a live writer's: kept
+    mine.write_bytes(b"in progress")
+    buffer.save(tmp_path / "buffer.npz")
+    assert not stale.exists() and mine.exists()
+    mode = stat.S_IMODE((tmp_path / "buffer.npz").stat().st_mode)
+    umask = os.umask(0)
+    os.umask(umask)
+    assert mode == 0o666 & ~umask  # the usual permissions, not mkstemp's 0600
+
+
+def test_a_save_never_replaces_a_folder_of_other_files(saved, tmp_path):
+    _, follower, _ = saved
+    (tmp_path / "notes.txt").write_text("mine")
+    with pytest.raises(ValueError, match="not a saved follower"):
+        follower.save(tmp_path)
+    assert (tmp_path / "notes.txt").read_text() == "mine"
+
+
+# -- a follower on another task -----------------------------------------------------------
+
+def test_a_follower_refuses_a_task_of_another_layout(saved):
+    task, follower, path = saved
+    moved = goalmap.make_task("masspoint-goal", targets=task.targets[::-1] * 0.9)
+    back = InstructionFollower.load(path)
+    with pytest.raises(ValueError, match="targets"):
+        back.evaluate(moved)
+    with pytest.raises(ValueError, match="instructions"):
+        back.evaluate(task.with_instructions(np.eye(5)[::-1]))  # the same codes, assigned otherwise
+    back.evaluate(task)  # its own task
+
+
+def test_load_of_an_inconsistent_header(saved, tmp_path):
+    _, _, path = saved
+    copy = _copy(path, tmp_path)
+    header = json.loads((copy / "follower.json").read_text())
+    header["info"] = None
+    (copy / "follower.json").write_text(json.dumps(header))
+    with pytest.raises(ValueError, match="info"):
+        InstructionFollower.load(copy)
+
+
+# -- bad files given to the loaders -------------------------------------------------------
+
+def test_buffer_load_of_other_files(tmp_path):
+    np.save(tmp_path / "a.npy", np.zeros(3))
+    (tmp_path / "b.png").write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(range(200)))
+    np.savez(tmp_path / "c.npz", header=np.array(json.dumps([1, 2])))
+    for name in ("a.npy", "b.png", "c.npz"):
+        with pytest.raises(ValueError, match="not a goalmap buffer"):
+            Buffer.load(tmp_path / name)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.binary(max_size=400))
+def test_loaders_on_random_bytes(tmp_path_factory, data):
+    folder = tmp_path_factory.mktemp("bytes")
+    (folder / "buffer.npz").write_bytes(data)
+    with pytest.raises(ValueError):
+        Buffer.load(folder / "buffer.npz")
+    (folder / "x.json").write_bytes(data)
+    with pytest.raises(ValueError):
+        read_result(folder / "x.json")
+    (folder / "follower.json").write_bytes(data)
+    with pytest.raises((ValueError, FileNotFoundError)):
+        InstructionFollower.load(folder)
+
+
+# -- smaller cases: clear errors naming the argument --------------------------------------
+
+def test_small_cases_give_clear_errors():
+    task = goalmap.make_task("masspoint-goal")
+    params = task.policy.sample(4, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="float32"):
+        task.rollout(params * 1e39)  # finite in float64, not in float32
+    tr = task.rollout(params)
+    with pytest.raises(TypeError, match="instruction_indices"):
+        task.score(tr, np.zeros(4))
+    with pytest.raises(TypeError, match="instruction_indices"):
+        task.score(tr, np.zeros(4, dtype=bool))
+    with pytest.raises(ValueError, match="lengths"):
+        Trajectories(tr.obs, -tr.lengths)
+    with pytest.raises(ValueError, match="reach"):
+        goalmap.make_task("reacher-goal", targets=[[0.2, 0.2]])  # inside the square, beyond the arm's reach
+    for name in ("reacher-goal", "masspoint-goal"):
+        env = goalmap.make_task(name).make_env().unwrapped
+        with pytest.raises(RuntimeError, match="reset"):
+            env.step(np.zeros(env.action_space.shape))
+        env.reset(seed=0)
+        for _ in range(env.cfg.max_steps):
+            *_, term, trunc, _ = env.step(np.ones(env.action_space.shape))
+            if term or trunc:
+                break
+        with pytest.raises(RuntimeError, match="ended"):
+            env.step(np.zeros(env.action_space.shape))
+
+
+@settings(max_examples=40, deadline=None)
+@given(n=st.integers(0, 6), width=st.integers(0, 70), scale=st.sampled_from([0.0, 1.0, 1e3, 1e40, np.nan, np.inf]),
+       idx=st.lists(st.integers(-2, 7), max_size=6))
+def test_rollout_and_score_on_random_input(n, width, scale, idx):
+    task = goalmap.make_task("masspoint-goal")
+    params = np.full((n, width), scale)
+    try:
+        tr = task.rollout(params)
+    except ValueError as exc:
+        assert "params" in str(exc)
+        return
+    assert tr.obs.shape == (n, task.max_steps + 1, 2) and np.isfinite(tr.obs).all()
+    try:
+        scores = task.score(tr, np.asarray(idx, dtype=np.int64))
+    except ValueError as exc:
+        assert "instruction_indices" in str(exc)
+        return
+    assert scores.shape == (n,) and np.isfinite(scores).all()
+
+
+@settings(max_examples=30, deadline=None)
+@given(name=st.text(max_size=20), targets=st.one_of(st.none(), st.lists(st.lists(
+    st.floats(allow_nan=True, allow_infinity=True, width=32), min_size=0, max_size=3), max_size=4)))
+def test_make_task_on_random_input(name, targets):
+    for n in (name, "masspoint-goal"):
+        try:
+            task = goalmap.make_task(n, targets=targets)
+        except (ValueError, TypeError) as exc:
+            assert any(w in str(exc) for w in ("name", "targets")), exc
+            continue
+        assert len(task.targets) >= 1
+
+
+# -- the command line: outputs checked before any compute ---------------------------------
+
+def _cli(*args, timeout=60):
+    return subprocess.run([sys.executable, "-m", "goalmap", *args], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def test_cli_checks_its_outputs_before_computing(tmp_path):
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    cases = [
+        (["--save", str(a_file)], "--save"),
+        (["--figure", str(tmp_path / "f.gif")], "--figure"),
+        (["--figure", str(a_file / "f.png")], "--figure"),
+        (["--demos", "1000000000000"], "GiB"),
+    ]
+    for extra, what in cases:
+        t0 = time.perf_counter()
+        r = _cli("follow", "masspoint-goal", "--budget-steps", "10000000", "--demos", "1", *extra, "--quiet")
+        assert r.returncode == 2 and what in r.stderr, (extra, r.stderr)
+        assert time.perf_counter() - t0 < 30  # refused at once: 10M steps were never explored
+    r = _cli("experiment", "data-efficiency", "--results", str(a_file), "--quiet")
+    assert r.returncode == 2 and "--results" in r.stderr
+
+
+def test_python_m_goalmap_and_version():
+    r = _cli("--version")
+    assert r.returncode == 0 and r.stdout.strip() == f"goalmap {goalmap.__version__}"
+    r = _cli("experiment", "--help")
+    assert "ours-sigma0.01" in r.stdout and "noise-ablation" in r.stdout and "example:" in r.stdout
+    assert "masspoint-traj" in r.stdout
