@@ -94,6 +94,21 @@ def sha256_file(path) -> str:
     return h.hexdigest()
 
 
+def file_digests(folder, names) -> dict:
+    """``{name: sha256}`` of the files ``names`` in ``folder`` (recorded beside them when saving)."""
+    return {name: sha256_file(Path(folder) / name) for name in sorted(names)}
+
+
+def check_digests(folder, digests: dict) -> None:
+    """Raise ``ValueError`` unless every file of ``digests`` in ``folder`` has the recorded sha256."""
+    for name, digest in digests.items():
+        f = Path(folder) / name
+        if not f.is_file():
+            raise FileNotFoundError(f"missing {name} in {folder}")
+        if sha256_file(f) != digest:
+            raise ValueError(f"{f} is truncated or corrupted: its sha256 is not the one recorded when it was saved")
+
+
 def new_dir(path) -> Path:
     """A new empty temporary folder beside ``path``, for :func:`replace_dir`."""
     path = Path(path)

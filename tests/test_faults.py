@@ -66,6 +66,40 @@ def test_every_flipped_byte_of_a_weight_file_is_refused(saved, tmp_path):
     InstructionFollower.load(copy)  # the intact file loads
 
 
+def _flip_each(folder, names, load, tmp_path):
+    """Flip one byte of each file of ``names`` in a copy of ``folder``; ``load`` must refuse every one."""
+    import shutil
+
+    for name in names:
+        copy = tmp_path / f"flip-{name}"
+        shutil.copytree(folder, copy)
+        data = bytearray((copy / name).read_bytes())
+        data[len(data) // 3] ^= 0x01
+        (copy / name).write_bytes(bytes(data))
+        with pytest.raises(ValueError, match=name):
+            load(copy)
+
+
+def test_a_flipped_byte_in_any_saved_file_is_refused(tmp_path):
+    from dataclasses import replace
+
+    from goalmap.baselines import bc, ppo
+    from goalmap.encoders import AutoencoderConfig
+
+    task = goalmap.make_task("reacher-traj")  # a follower with f_traj's weights too
+    buffer = explore(task, 1_000, seed=0)
+    demos = task.demonstrate(1, seed=0)
+    config = replace(FAST, encoders={"gru-autoencoder": AutoencoderConfig(epochs=2, hidden=8, latent_dim=4)})
+    InstructionFollower(config).fit(task, buffer, demos, seed=0).save(tmp_path / "ours")
+    _flip_each(tmp_path / "ours", ["distance.pt", "encoder.pt", "buffer.npz"], InstructionFollower.load, tmp_path)
+    bc.train(task, demos, seed=0, config=bc.BCConfig(epochs=2)).save(tmp_path / "bc")
+    _flip_each(tmp_path / "bc", ["weights.pt"], bc.BCFollower.load, tmp_path)
+    small = replace(ppo.PPOConfig.for_task(task), n_steps=64, batch_size=32, n_epochs=1)
+    ppo.train(task, 64, seed=0, config=small).save(tmp_path / "ppo")
+    _flip_each(tmp_path / "ppo", ["model.zip", "vecnormalize.npz"], lambda p: ppo.PPOFollower.load(p, task),
+               tmp_path)
+
+
 def test_non_finite_weights_are_refused(saved, tmp_path):
     task, follower, _ = saved
     with torch.no_grad():

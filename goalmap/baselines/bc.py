@@ -33,7 +33,7 @@ from goalmap.baselines.wrapper import (
     rollout_instructions,
 )
 from goalmap.checks import check_positive_int
-from goalmap.io import write_bytes_atomic
+from goalmap.io import check_digests, file_digests, write_bytes_atomic
 from goalmap.tasks import Task
 from goalmap.threads import torch_threads
 from goalmap.trajectories import Demos, Trajectories
@@ -179,7 +179,7 @@ class BCFollower:
         torch.save(self.net.state_dict(), buf)
         write_bytes_atomic(path / "weights.pt", buf.getvalue())
         meta = {"format": "goalmap.baselines.bc/1", "config": self.config.to_dict(), "spec": self.spec,
-                "loss_curve": self.loss_curve}
+                "loss_curve": self.loss_curve, "files": file_digests(path, ["weights.pt"])}
         write_bytes_atomic(path / "bc.json", json.dumps(meta, indent=1).encode())
 
     @classmethod
@@ -198,12 +198,15 @@ class BCFollower:
             raise ValueError(f"{meta_path} is not a saved BC follower: {exc}") from exc
         if meta.get("format") != "goalmap.baselines.bc/1":
             raise ValueError(f"{meta_path} has an unknown format {meta.get('format')!r}")
+        check_digests(path, meta.get("files") or {})
         net = _network(spec["observation_dim"], config.hidden, spec["act_dim"])
         try:
             state = torch.load(w_path, map_location="cpu", weights_only=True)
             net.load_state_dict(state)
         except Exception as exc:  # truncated file, or weights of another shape
             raise ValueError(f"{w_path} does not hold the weights of this network: {exc}") from exc
+        if not all(bool(torch.isfinite(p).all()) for p in net.parameters()):
+            raise ValueError(f"{w_path} is corrupted: its weights are not finite")
         return cls(net, config, spec, loss_curve)
 
 

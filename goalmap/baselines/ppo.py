@@ -28,6 +28,7 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
+import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
@@ -42,7 +43,7 @@ from goalmap.baselines.wrapper import (
     rollout_instructions,
 )
 from goalmap.checks import check_int, check_positive_int
-from goalmap.io import write_bytes_atomic
+from goalmap.io import check_digests, file_digests, write_bytes_atomic
 from goalmap.tasks import Task
 from goalmap.threads import torch_threads
 from goalmap.trajectories import Trajectories
@@ -314,7 +315,9 @@ class PPOFollower:
         write_bytes_atomic(path / "model.zip", buf.getvalue())
         if self.normalization is not None:
             write_bytes_atomic(path / "vecnormalize.npz", self.normalization.to_npz())
-        meta = {"format": FORMAT, "config": self.config.to_dict(), "spec": self.spec, "curve": self.curve}
+        names = ["model.zip"] + (["vecnormalize.npz"] if self.normalization is not None else [])
+        meta = {"format": FORMAT, "config": self.config.to_dict(), "spec": self.spec, "curve": self.curve,
+                "files": file_digests(path, names)}
         write_bytes_atomic(path / "ppo.json", json.dumps(meta, indent=1).encode())
 
     @classmethod
@@ -341,6 +344,7 @@ class PPOFollower:
         if meta.get("format") != FORMAT:
             raise ValueError(f"{meta_path} has an unknown format {meta.get('format')!r}")
         _check_fits(task, spec, "saved from")
+        check_digests(path, meta.get("files") or {})
         zip_path = path / "model.zip"
         if not zip_path.is_file():
             raise FileNotFoundError(f"{zip_path} is missing")
@@ -359,6 +363,8 @@ class PPOFollower:
             model.set_parameters(str(zip_path), exact_match=True, device="cpu")
         except Exception as exc:  # a truncated or foreign zip
             raise ValueError(f"{zip_path} is not a valid Stable-Baselines3 PPO model: {exc}") from exc
+        if not all(bool(torch.isfinite(p).all()) for p in model.policy.parameters()):
+            raise ValueError(f"{zip_path} is corrupted: its weights are not finite")
         return cls(model, config, spec, normalization, curve)
 
 
