@@ -73,6 +73,11 @@ class GEPConfig:
     """Upper bound of the uniform bootstrap distribution."""
     clip: bool = False
     """Clip perturbed parameters to ``[param_low, param_high]`` (off: the paper only adds noise)."""
+    focus_fraction: float = 0.0
+    """Concurrent training (paper section 3.1; the rule is ours): the fraction of each round's sampled
+    goals taken from the ``focus_goals`` given to :func:`explore` (the demonstrations' goals) instead
+    of uniformly from the goal bounds, steering exploration towards what the instructions need. 0:
+    the uniform GEP of the paper's section 3.3.1."""
 
     def __post_init__(self):
         _check_int(self.n_bootstrap, "n_bootstrap", 1)
@@ -85,6 +90,8 @@ class GEPConfig:
         if not self.param_low < self.param_high:
             raise ValueError(f"param_low must be below param_high, got {self.param_low} and {self.param_high}")
         check_bool(self.clip, "clip")
+        if not 0.0 <= check_number(self.focus_fraction, "focus_fraction") <= 1.0:
+            raise ValueError(f"focus_fraction must lie in [0, 1], got {self.focus_fraction}")
 
 
 def _fit_prefix(lengths: np.ndarray, remaining: int) -> int:
@@ -92,7 +99,7 @@ def _fit_prefix(lengths: np.ndarray, remaining: int) -> int:
     return int(np.searchsorted(np.cumsum(lengths), remaining, side="right"))
 
 
-def _run(task, budget_steps, config: GEPConfig, seed, method: str, progress: bool) -> Buffer:
+def _run(task, budget_steps, config: GEPConfig, seed, method: str, progress: bool, focus_goals=None) -> Buffer:
     """The exploration loop shared by :func:`explore` and :func:`random_search`."""
     budget_steps = _check_int(budget_steps, "budget_steps", 1)
     seed = _check_int(seed, "seed", 0)
@@ -131,8 +138,11 @@ def _run(task, budget_steps, config: GEPConfig, seed, method: str, progress: boo
             if not run_round(boot[start: start + B]):
                 return buffer
         # Random goal exploration (lines 5-11), B candidates per round
+        n_focus = int(round(config.focus_fraction * B)) if focus_goals is not None else 0
         while True:
             goals = rng.uniform(low_g, high_g, size=(B, task.goal_dim))  # line 7: g ~ U(goal bounds)
+            if n_focus:  # concurrent training: some goals at what the instructions need
+                goals[:n_focus] = focus_goals[rng.integers(len(focus_goals), size=n_focus)]
             _, idx = buffer.nearest(goals, k=min(config.k, len(buffer)))  # line 8: nearest buffer goal
             pick = idx[:, 0] if idx.shape[1] == 1 else idx[np.arange(B), rng.integers(idx.shape[1], size=B)]
             candidates = buffer.params[pick] + rng.normal(0.0, config.noise, size=(B, P))  # line 9: + N(0, sigma^2 I)
@@ -145,7 +155,7 @@ def _run(task, budget_steps, config: GEPConfig, seed, method: str, progress: boo
 
 
 def explore(task, budget_steps: int, *, noise: float | None = None, seed: int = 0,
-            config: GEPConfig | None = None, progress: bool = False) -> Buffer:
+            config: GEPConfig | None = None, progress: bool = False, focus_goals=None) -> Buffer:
     """Fill a buffer by the Goal Exploration Process within ``budget_steps`` environment steps.
 
     ``noise`` is ``sigma`` of the parameter-space noise (default 0.1); when
@@ -153,14 +163,25 @@ def explore(task, budget_steps: int, *, noise: float | None = None, seed: int = 
     (default :class:`GEPConfig`). Every random draw comes from ``seed``: two
     calls with the same arguments return identical buffers. The budget is
     never exceeded (see the module docstring for the exact rule).
-    ``progress`` shows a tqdm bar over environment steps.
+    ``progress`` shows a tqdm bar over environment steps. ``focus_goals``
+    (``(m, goal_dim)``, e.g. ``task.goals(demos)``) are where a fraction
+    ``config.focus_fraction`` of the sampled goals is drawn from (concurrent
+    training); ignored when that fraction is 0.
     """
     config = GEPConfig() if config is None else config
     if noise is not None:
         if not isinstance(config, GEPConfig):
             raise TypeError(f"config must be a GEPConfig or None, got {type(config).__name__}")
         config = replace(config, noise=noise)
-    return _run(task, budget_steps, config, seed, "gep", progress)
+    if focus_goals is not None:
+        focus_goals = np.asarray(focus_goals, dtype=np.float64)
+        if focus_goals.ndim != 2 or focus_goals.shape[1] != task.goal_dim or len(focus_goals) == 0:
+            raise ValueError(f"focus_goals must have shape (m, {task.goal_dim}) with m >= 1, got {focus_goals.shape}")
+        if not np.all(np.isfinite(focus_goals)):
+            raise ValueError("focus_goals must be finite")
+    elif config.focus_fraction > 0:
+        raise ValueError("config.focus_fraction > 0 needs focus_goals (the demonstrations' goals)")
+    return _run(task, budget_steps, config, seed, "gep", progress, focus_goals)
 
 
 def random_search(task, budget_steps: int, *, seed: int = 0, config: GEPConfig | None = None,

@@ -50,6 +50,7 @@ from goalmap.checks import check_choice, check_seed
 from goalmap.distance import DistanceFunction, GoalIndex, fit_distance
 from goalmap.encoders import Encoder, get_encoder
 from goalmap.follower_config import SEARCHES, FollowerConfig
+from goalmap.goal_spaces import GoalSpace, embed
 from goalmap.io import atomic_writer, new_dir, replace_dir, sha256_file, write_bytes_atomic
 from goalmap.trajectories import Trajectories
 
@@ -93,6 +94,8 @@ class InstructionFollower:
         self.encoder: Encoder | None = None
         self.distance: DistanceFunction | None = None
         self.buffer: Buffer | None = None
+        self.space: GoalSpace | None = None
+        """The buffer's goals in the configured goal space (:mod:`goalmap.goal_spaces`)."""
         self._index = None  # (buffer, entries, distance, GoalIndex) of the last enumeration
         self.info: dict = {}
         """What the follower was fitted on: task name, kind, sizes, bounds, seeds, number of demos."""
@@ -193,6 +196,8 @@ class InstructionFollower:
                                              config=self.config.encoder_config(name), seed=seed,
                                              progress=self.progress)
         self.buffer = buffer
+        self.space = GoalSpace.of(self.config.goal_space, task=task, buffer=buffer, encoder=self.encoder,
+                                  points=self.config.goal_points)
         self._fit_distance(task, demo_tr, idx, seed)
         return self
 
@@ -200,12 +205,13 @@ class InstructionFollower:
         codes = np.asarray(task.instructions, dtype=np.float64)
         demo_h = self.encoder.encode(demo_tr)  # f(tau_c)
         goal_h = self.encoder.encode(self.buffer.trajectories())  # f(tau_g)
-        self.distance = fit_distance(codes[idx], demo_h, self.buffer.goals, goal_h, task.goal_bounds,
+        self.distance = fit_distance(codes[idx], demo_h, self.space.goals, goal_h, self.space.bounds,
                                      config=self.config.distance, seed=seed, progress=self.progress)
         self.info = {
-            "task_name": task.name, "kind": task.kind, "encoder": self.encoder.name, "n_instructions": int(task.n_instructions),
-            "code_dim": int(task.code_dim), "goal_dim": int(task.goal_dim), "param_dim": int(task.param_dim),
-            "goal_bounds": [np.asarray(b, dtype=np.float64).tolist() for b in task.goal_bounds],
+            "task_name": task.name, "kind": task.kind, "encoder": self.encoder.name,
+            "goal_space": self.space.name, "n_instructions": int(task.n_instructions),
+            "code_dim": int(task.code_dim), "goal_dim": int(self.space.dim), "param_dim": int(task.param_dim),
+            "goal_bounds": [np.asarray(b, dtype=np.float64).tolist() for b in self.space.bounds],
             "n_demos": int(len(idx)), "seed": int(seed), "buffer_entries": int(len(self.buffer)),
             "buffer_steps": int(self.buffer.steps), "task": task.identity(),
         }
@@ -235,10 +241,11 @@ class InstructionFollower:
             self._check_buffer(task, buffer)
         elif not isinstance(buffer, Buffer) or len(buffer) == 0:
             raise ValueError("buffer must be a non-empty goalmap Buffer")
-        if buffer.goal_dim != self.goal_dim:
-            raise ValueError(f"buffer goals are {buffer.goal_dim}-D, this follower's are {self.goal_dim}-D")
+        if buffer.goal_dim != self.buffer.goal_dim:
+            raise ValueError(f"buffer goals are {buffer.goal_dim}-D, this follower's are {self.buffer.goal_dim}-D")
         new = copy.copy(self)
         new.buffer = buffer
+        new.space = self._space_over(buffer)
         new.info = dict(self.info, buffer_entries=int(len(buffer)), buffer_steps=int(buffer.steps),
                         param_dim=int(buffer.param_dim))
         if task is not None:
@@ -246,6 +253,14 @@ class InstructionFollower:
         else:
             new.info.pop("task", None)  # a buffer of another body: the task it follows is not known
         return new
+
+    def _space_over(self, buffer) -> GoalSpace:
+        """This follower's goal space over ``buffer``, in the box ``Dist_phi`` was trained in."""
+        name, bounds = self.config.goal_space, self.distance.bounds
+        if name == "task":
+            return GoalSpace(name, buffer.goals, bounds, buffer)
+        goals = embed(name, buffer.trajectories(), task=None, encoder=self.encoder, points=self.config.goal_points)
+        return GoalSpace(name, goals, bounds)
 
     # -- following ---------------------------------------------------------------------
     def _code_seeds(self, codes: np.ndarray, seed: int) -> list:
@@ -280,18 +295,22 @@ class InstructionFollower:
         codes = self._check_codes(codes)
         if search == "cem":
             res = self.goals_for(codes, seed=seed, record=record)
-            params, idx = gsp.nearest_policies(self.buffer, res.goals)  # GSP: nearest buffer goal to g*
-            return Selection(params, idx, res.goals, res.objective, res)
+            idx = self.space.nearest(res.goals)  # GSP: the entry whose goal is nearest g*
+            return Selection(self.buffer.params[idx].copy(), idx, res.goals, res.objective, res)
         # GSP by enumeration: argmin_i Dist_phi(c, g_i) over the buffer's goals
         unique, inverse = np.unique(codes, axis=0, return_inverse=True)  # equal codes, equal answers
         inverse = np.ravel(inverse)
         if self.config.enumerate_index:
             idx, best = self.goal_index().argmin(unique)
-        else:
+        elif self.space.name == "task":
             _, idx, best = gsp.enumerate_policies(self.buffer, lambda goals: self.distance.pairwise(unique, goals),
                                                   chunk_size=self.config.enumerate_chunk, return_scores=True)
+        else:
+            scores = self.distance.pairwise(unique, self.space.goals)
+            idx = np.argmin(scores, axis=1)
+            best = scores[np.arange(len(unique)), idx]
         idx, best = idx[inverse], best[inverse]
-        return Selection(self.buffer.params[idx].copy(), idx, self.buffer.goals[idx].copy(), best)
+        return Selection(self.buffer.params[idx].copy(), idx, self.space.goals[idx].copy(), best)
 
     def goal_index(self) -> GoalIndex:
         """The branch-and-bound index of the buffer's goals for ``Dist_phi`` (built on first use, then kept)."""
@@ -300,7 +319,7 @@ class InstructionFollower:
         if cached is None or cached[0] is not self.buffer or cached[1] != len(self.buffer) \
                 or cached[2] is not self.distance:
             self._index = cached = (self.buffer, len(self.buffer), self.distance,
-                                    GoalIndex(self.distance, self.buffer.goals))
+                                    GoalIndex(self.distance, self.space.goals))
         return cached[3]
 
     def policy_for(self, codes, *, search: str | None = None, seed: int = 0) -> np.ndarray:
@@ -413,8 +432,9 @@ class InstructionFollower:
         except (KeyError, TypeError, RuntimeError, ValueError) as exc:
             raise ValueError(f"{path} holds an inconsistent follower: {exc}") from exc
         follower.buffer = Buffer.load(path / "buffer.npz")
+        follower.space = follower._space_over(follower.buffer)
         info = follower.info
-        if (follower.buffer.goal_dim != follower.distance.goal_dim
+        if (follower.space.dim != follower.distance.goal_dim
                 or follower.buffer.param_dim != info.get("param_dim")
                 or len(follower.buffer) != info.get("buffer_entries")):
             raise ValueError(f"{path}: buffer.npz does not match follower.json (goal_dim, param_dim or entries)")

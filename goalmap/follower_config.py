@@ -8,6 +8,7 @@ from goalmap.cem import CEMConfig
 from goalmap.checks import check_bool, check_choice, check_instance, check_positive_int
 from goalmap.distance import DistanceConfig
 from goalmap.encoders import get_encoder
+from goalmap.goal_spaces import GOAL_SPACES
 
 SEARCHES = ("cem", "enumerate")
 
@@ -26,6 +27,12 @@ class FollowerConfig:
     encoders: dict = field(default_factory=dict)
     """Settings per encoder name: a dict of fields of that encoder's ``Config`` (or a ``Config``),
     overriding its defaults, e.g. ``{"gru-autoencoder": {"epochs": 15}}``."""
+    goal_space: str = "task"
+    """What ``Dist_phi`` takes as a goal (:mod:`goalmap.goal_spaces`): ``"task"`` (the task's feature,
+    ``o_T`` or ``(o_mid, o_T)``; ours), ``"latent"`` (the encoder's latent ``h``; the paper's reading)
+    or ``"points"`` (``goal_points`` points of the trajectory; ours, a control)."""
+    goal_points: int = 8
+    """Points per trajectory of the ``"points"`` goal space."""
     distance: DistanceConfig = field(default_factory=DistanceConfig)
     """``Dist_phi``'s architecture and training (Algorithm 1)."""
     cem: CEMConfig = field(default_factory=CEMConfig)
@@ -51,6 +58,8 @@ class FollowerConfig:
                 raise TypeError(f"encoders must map encoder names to dicts of settings, got {name!r}: {value!r}")
             settings[name] = {k: list(v) if isinstance(v, tuple) else v for k, v in value.items()}
         object.__setattr__(self, "encoders", settings)
+        check_choice(self.goal_space, "goal_space", GOAL_SPACES)
+        check_positive_int(self.goal_points, "goal_points")
         check_bool(self.enumerate_index, "enumerate_index")
         check_positive_int(self.enumerate_chunk, "enumerate_chunk")
 

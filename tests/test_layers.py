@@ -25,7 +25,7 @@ LAYERS = [
     ("tasks", {"goalmap.tasks"}),
     ("profiles", {"goalmap.profiles"}),
     ("the method", {"goalmap.exploration", "goalmap.buffer", "goalmap.gsp", "goalmap.encoders",
-                    "goalmap.distance", "goalmap.cem", "goalmap.follower", "goalmap.follower_config",
+                    "goalmap.distance", "goalmap.cem", "goalmap.follower", "goalmap.follower_config", "goalmap.goal_spaces",
                     "goalmap.analysis"}),
     ("baselines", {"goalmap.baselines", "goalmap.baselines."}),
     ("experiments", {"goalmap.experiments", "goalmap.experiments.registry", "goalmap.experiments.runner",
