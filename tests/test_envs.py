@@ -151,3 +151,29 @@ def test_layout_at_start_rejected():
         gym.make("goalmap/MassPointGoal-v0", targets=[(0.0, -0.8)])
     with pytest.raises(TypeError, match="targets"):
         gym.make("goalmap/ReacherGoal-v0", targets="left")
+
+
+def test_a_forked_process_can_roll_out_reacher_after_its_parent_did():
+    # mujoco.rollout's persistent thread pool is a module global: a child forked after the parent
+    # used it would wait forever for threads it does not have (goalmap gives it its own)
+    import subprocess
+    import sys
+    import textwrap
+
+    script = textwrap.dedent("""
+        import numpy as np, goalmap
+        from concurrent.futures import ProcessPoolExecutor
+        task = goalmap.make_task("reacher-goal")
+        params = task.policy.sample(32, np.random.default_rng(0))
+        parent = task.rollout(params).obs
+
+        def child(_):
+            return goalmap.make_task("reacher-goal").rollout(params).obs
+
+        if __name__ == "__main__":
+            with ProcessPoolExecutor(2) as pool:
+                assert all(np.array_equal(o, parent) for o in pool.map(child, range(2)))
+            print("ok")
+    """)
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr

@@ -35,6 +35,29 @@ def reacher_xml_path() -> str:
     return os.path.join(os.path.dirname(gymnasium.__file__), "envs", "mujoco", "assets", "reacher.xml")
 
 
+#: MuJoCo thread pools inherited from a parent process, kept so that they are never destroyed.
+_INHERITED_POOLS = []
+
+
+def _after_fork_in_child() -> None:
+    """A forked process has none of its parent's threads: give it its own MuJoCo rollout pool.
+
+    ``mujoco.rollout``'s persistent pool is a module global; in a child of a
+    process that used it, it refers to threads that do not exist there, and
+    the first batched rollout would wait for them forever. The inherited pool
+    is set aside (destroying it would wait for the same threads) and a new one
+    is made on first use.
+    """
+    import mujoco.rollout as mjr
+
+    if mjr.persistent_rollout is not None:
+        _INHERITED_POOLS.append(mjr.persistent_rollout)
+        mjr.persistent_rollout = None
+
+
+os.register_at_fork(after_in_child=_after_fork_in_child)
+
+
 @lru_cache(maxsize=1)
 def load_model() -> mujoco.MjModel:
     """The MuJoCo model of Gymnasium's Reacher (loaded once per process)."""
