@@ -125,7 +125,7 @@ class Task:
                              for j, i in zip(self.instruction_waypoints, self.instruction_targets)]
         self.instruction_set = instruction_set
         self.instructions = self._codes(instruction_set, seed)
-        self.demo_config: DemoConfig = self.environment.demo_config
+        self.demo_config: DemoConfig = self.environment.demo_config_for(self.kind)
 
     # -- instructions -----------------------------------------------------------------
     @property

@@ -91,8 +91,8 @@ class Environment:
     demonstrator: Callable
     """``demonstrator(env, kind, waypoint, target) -> act``, with ``act(env, aim, t) -> action``:
     how a scripted demonstrator steers in the unwrapped ``env`` towards ``aim`` at step ``t``."""
-    demo_config: DemoConfig
-    """How imperfect the arena's demonstrator is."""
+    demo_config: DemoConfig | dict
+    """How imperfect the arena's demonstrator is: one :class:`DemoConfig`, or one per kind of task."""
     draw: Callable
     """``draw(ax, cfg) -> start``: the arena's fixed parts (walls, the arm) into a Matplotlib axis;
     returns the start position. Targets, waypoints and instructions are drawn by
@@ -103,6 +103,9 @@ class Environment:
     """Room around the arena in its figures, as a fraction of ``half_width``."""
     budgets: dict
     """:class:`Budgets` per profile name (``"quick"``, ``"full"``)."""
+    demonstrator_settings: dict = field(default_factory=dict)
+    """The constants of the demonstrator beyond :attr:`demo_config` (gains, planner), JSON-ready:
+    recorded with every result, so that a changed demonstrator makes new runs."""
     disc: bool = False
     """Whether the reachable observations fill the disc of radius ``half_width`` (an arm's reach)
     rather than the whole square; figures blank what lies outside."""
@@ -116,6 +119,10 @@ class Environment:
     def limits(self) -> tuple[float, float]:
         """The ``(low, high)`` axis limits that show the whole arena."""
         return -(1 + self.margin) * self.half_width, (1 + self.margin) * self.half_width
+
+    def demo_config_for(self, kind: str) -> DemoConfig:
+        """The demonstrator's imperfection on tasks of ``kind``."""
+        return self.demo_config[kind] if isinstance(self.demo_config, dict) else self.demo_config
 
     @property
     def task_names(self) -> tuple:

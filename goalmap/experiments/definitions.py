@@ -231,7 +231,8 @@ def method_settings(task_name: str, method: str, profile: str) -> dict:
     from goalmap.profiles import get_profile
 
     task = make_task(task_name)
-    out = {"task": task.identity(), "demonstrator": asdict(task.demo_config)}
+    out = {"task": task.identity(),
+           "demonstrator": {**asdict(task.demo_config), **task.environment.demonstrator_settings}}
     if method.startswith("ours"):
         from goalmap.follower import FollowerConfig
 

@@ -21,6 +21,7 @@ from functools import lru_cache
 from goalmap.envs.base import Budgets, DemoConfig, Environment, register_environment
 from goalmap.envs.layouts import REACHER_TARGETS, REACHER_WAYPOINTS
 from goalmap.envs.reacher.demonstrator import PlanConfig, demonstrator, plan_reacher
+from goalmap.envs.reacher.demonstrator import settings as demonstrator_settings
 from goalmap.envs.reacher.env import ReacherGoalEnv, ReacherTrajEnv
 from goalmap.envs.reacher.model import (
     ALT_MAP,
@@ -79,8 +80,13 @@ REACHER = register_environment(Environment(
     obs_scale=1.0 / 0.21,
     rollout=batch_rollout,
     demonstrator=demonstrator,
-    # the Reacher's arena is about 5 times smaller than MassPoint's
-    demo_config=DemoConfig(action_noise=0.1, waypoint_jitter=0.006, switch_radius=0.012),
+    # the Reacher's arena is about 5 times smaller than MassPoint's. On the trajectory task the arm has
+    # 15 steps for two legs, often at full torque, which leaves its feedback no room to correct an
+    # action noise of 0.1 (measured: 77% of such demonstrations within the success threshold, 40% on
+    # the longest instructions); at 0.05 the demonstrator succeeds on 98 to 100% of them
+    demo_config={"goal": DemoConfig(action_noise=0.1, waypoint_jitter=0.006, switch_radius=0.012),
+                 "traj": DemoConfig(action_noise=0.05, waypoint_jitter=0.006, switch_radius=0.012)},
+    demonstrator_settings=demonstrator_settings(),
     draw=draw,
     ticks=(-0.2, 0, 0.2),
     margin=0.13,

@@ -76,11 +76,44 @@ class PlanConfig:
     """Floor on the standard deviation (keeps the search alive)."""
     seed: int = 0
     """Seed of the planner (the plan is part of the demonstrator, not of a demonstration)."""
+    refine_above: float = 0.01
+    """A plan scoring above this (half the success threshold) is refined by a second search with
+    ``refine_knots`` knots, started from it: eight knots are too coarse for the longest paths."""
+    refine_knots: int = 15
+    """Knots of the refining search."""
+    refine_samples: int = 512
+    """Sequences drawn per iteration of the refining search."""
+    refine_elites: int = 40
+    """Elites of the refining search."""
+    refine_iterations: int = 40
+    """Iterations of the refining search."""
+    refine_std: float = 0.3
+    """Initial standard deviation of the refining search, around the first plan."""
 
 
-#: Feedback gains tracking the planned joint trajectory (ours).
-TRACK_KP = 2.0
-TRACK_KD = 0.1
+#: Feedback gains tracking the planned joint trajectory (ours; 4 and 0.2 kept 98 to 100% of noisy
+#: demonstrations successful where 2 and 0.1 kept 77%).
+TRACK_KP = 4.0
+TRACK_KD = 0.2
+
+
+def _cem_plan(pool, rcfg, targets, way, tgt, knots, samples, elites, iterations, mu, sd, min_std, rng):
+    """CEM over ``knots`` action knots per joint; returns (best score, best actions (T, 2))."""
+    T = rcfg.max_steps
+    basis = np.stack([np.interp(np.arange(T), np.linspace(0, T - 1, knots), np.eye(knots)[j])
+                      for j in range(knots)], 1)
+    best = (np.inf, None)
+    for _ in range(iterations):
+        Z = mu + sd * rng.standard_normal((samples, knots, 2))
+        A = np.clip(np.einsum("tk,nkd->ntd", basis, Z), -1.0, 1.0)
+        obs, lengths, _ = pool.rollout_open_loop(rcfg, targets, A)
+        n = len(A)
+        score = metrics.traj_score(obs, lengths, np.repeat(way, n, 0), np.repeat(tgt, n, 0))
+        elite = np.argsort(score, kind="stable")[:elites]
+        if score[elite[0]] < best[0]:
+            best = (score[elite[0]], A[elite[0]])
+        mu, sd = Z[elite].mean(axis=0), Z[elite].std(axis=0) + min_std
+    return best
 
 
 @lru_cache(maxsize=64)
@@ -90,20 +123,15 @@ def _plan_cached(action_space: str, targets: bytes, way: bytes, tgt: bytes, cfg:
     rcfg = ReacherConfig(action_space=action_space)
     pool = ReacherPool()
     rng = np.random.default_rng(cfg.seed)
-    T, K = rcfg.max_steps, cfg.knots
-    basis = np.stack([np.interp(np.arange(T), np.linspace(0, T - 1, K), np.eye(K)[j]) for j in range(K)], 1)
-    mu, sd = np.zeros((K, 2)), np.full((K, 2), cfg.init_std)
-    best = (np.inf, None)
-    for _ in range(cfg.iterations):
-        Z = mu + sd * rng.standard_normal((cfg.samples, K, 2))
-        A = np.clip(np.einsum("tk,nkd->ntd", basis, Z), -1.0, 1.0)
-        obs, lengths, _ = pool.rollout_open_loop(rcfg, targets, A)
-        n = len(A)
-        score = metrics.traj_score(obs, lengths, np.repeat(way, n, 0), np.repeat(tgt, n, 0))
-        elite = np.argsort(score, kind="stable")[: cfg.elites]
-        if score[elite[0]] < best[0]:
-            best = (score[elite[0]], A[elite[0]])
-        mu, sd = Z[elite].mean(axis=0), Z[elite].std(axis=0) + cfg.min_std
+    K = cfg.knots
+    best = _cem_plan(pool, rcfg, targets, way, tgt, K, cfg.samples, cfg.elites, cfg.iterations,
+                     np.zeros((K, 2)), np.full((K, 2), cfg.init_std), cfg.min_std, rng)
+    if best[0] > cfg.refine_above:  # too coarse for this path: refine, from the first plan
+        T, R = rcfg.max_steps, cfg.refine_knots
+        start = np.stack([np.interp(np.linspace(0, T - 1, R), np.arange(T), best[1][:, d]) for d in range(2)], 1)
+        fine = _cem_plan(pool, rcfg, targets, way, tgt, R, cfg.refine_samples, cfg.refine_elites,
+                         cfg.refine_iterations, start, np.full((R, 2), cfg.refine_std), cfg.min_std, rng)
+        best = min(best, fine, key=lambda b: b[0])
     actions = best[1]
     _, _, qs = pool.rollout_open_loop(rcfg, targets, actions[None])
     return actions, qs[0]
@@ -113,7 +141,8 @@ def plan_reacher(action_space: str, targets, waypoint, target, cfg: PlanConfig =
     """Open-loop actions ``(T, 2)`` and joint states ``(T + 1, 4)`` that pass ``waypoint`` then reach ``target``.
 
     Found by the cross-entropy method over whole action sequences, scored by
-    the trajectory metric in the simulator itself; cached per layout.
+    the trajectory metric in the simulator itself (a second, finer search
+    refines a plan that is not good enough); cached per layout.
     """
     as_bytes = lambda a: np.ascontiguousarray(a, dtype=np.float64).tobytes()  # noqa: E731
     return _plan_cached(action_space, as_bytes(targets), as_bytes(waypoint), as_bytes(target), cfg)
@@ -126,6 +155,14 @@ def track(env, plan, t):
     if env.cfg.action_space == "alt":
         err = np.linalg.solve(ALT_MAP, err)
     return np.clip(actions[t] + err, -1.0, 1.0)
+
+
+def settings() -> dict:
+    """The demonstrator's constants, JSON-ready (recorded with every result)."""
+    from dataclasses import asdict
+
+    return {"pd_kp": REACHER_KP, "pd_kd": REACHER_KD, "track_kp": TRACK_KP, "track_kd": TRACK_KD,
+            "plan": asdict(PlanConfig())}
 
 
 def demonstrator(env, kind: str, waypoint, target):
