@@ -247,7 +247,7 @@ def run_report(args, out=None) -> int:
         raise ValueError(f"--results {args.results!r} is not a folder")
     rows, found = report.steps_data(args.results), report.verdicts(args.results)
     print(report.verdict_markdown(args.results, found), file=out)
-    for name in experiment_names():
+    for name in experiment_names(report=True):
         print(f"\n{name}: steps to the threshold\n", file=out)
         print(report.steps_markdown(args.results, name, rows), file=out)
     skipped = report.skipped_files(args.results)

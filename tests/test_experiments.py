@@ -78,8 +78,10 @@ def test_threshold_table_and_markdown():
 def test_figures_draw_every_method_and_threshold(experiment, tmp_path):
     recs = _records(experiment)
     fig = plots.figure_experiment(recs, experiment, thresholds(), save_to=tmp_path / experiment)
-    axes = fig.axes
-    assert len(axes) == 4
+    from goalmap.experiments import get_experiment
+
+    axes = [ax for ax in fig.axes if ax.axison]
+    assert len(axes) == len(get_experiment(experiment).task_names())
     for ax in axes:
         gids = [line.get_gid() for line in ax.get_lines()]
         assert {"curve-ours", "curve-ppo", "curve-bc", "threshold"} <= set(gids)

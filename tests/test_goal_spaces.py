@@ -79,3 +79,17 @@ def test_focused_exploration():
         explore(task, 1_000, config=cfg)
     with pytest.raises(ValueError, match="focus_fraction"):
         GEPConfig(focus_fraction=1.5)
+
+
+@pytest.mark.parametrize("method", ["ours-latent-focus"])
+def test_a_trajectory_goals_run_records_the_oracle_below_the_follower(method):
+    from goalmap.experiments import execute, plan_runs
+
+    (run,) = plan_runs("trajectory-goals", "quick", tasks=["masspoint-traj"], methods=[method], seeds=[0])
+    assert run.settings["exploration"]["focus_fraction"] == 0.2
+    assert run.settings["follower"]["goal_space"] == "latent"
+    curve = execute(run)
+    assert [p["steps"] for p in curve] == [500, 1_000, 2_000]
+    for p in curve:  # the oracle is the best entry of the buffer: no choice of entry does better
+        assert all(o <= s + 1e-9 for o, s in zip(p["oracle_scores"], p["scores"]))
+        assert p["oracle"] <= p["score"] + 1e-9

@@ -30,7 +30,7 @@ LAYERS = [
     ("baselines", {"goalmap.baselines", "goalmap.baselines."}),
     ("experiments", {"goalmap.experiments", "goalmap.experiments.registry", "goalmap.experiments.runner",
                      "goalmap.experiments.summary", "goalmap.experiments.definitions",
-                     "goalmap.experiments.results"}),
+                     "goalmap.experiments.results", "goalmap.experiments.trajectory_goals"}),
     ("plots", {"goalmap.plots", "goalmap.plots."}),
     ("report, chapters and CLI", {"goalmap.experiments.report", "goalmap.experiments.chapter", "goalmap.cli",
                                   "goalmap", "goalmap.__main__"}),

@@ -9,7 +9,10 @@ in ``results/``.
 
 from pathlib import Path as _Path
 
-from goalmap.experiments import definitions  # noqa: F401  (registers the paper's four experiments)
+from goalmap.experiments import (
+    definitions,  # noqa: F401  (registers the paper's four experiments)
+    trajectory_goals,  # noqa: F401  (registers T1, ours)
+)
 from goalmap.experiments.definitions import (
     ActionSwapConfig,
     DataEfficiencyConfig,

@@ -45,6 +45,8 @@ class Experiment:
     """The unit of each method's steps where it is not environment steps, e.g. ``{"bc": "demonstration steps"}``."""
     tasks: tuple | None = None
     """The tasks it runs on (``None``: every registered task)."""
+    in_report: bool = True
+    """Whether the reproduction report tables it (the paper's experiments do; ours beyond it need not)."""
     settings: Callable | None = None
     """``settings(task_name, method, profile) -> dict``: every setting a run depends on besides the
     config (the task's layout, the method's hyperparameters), recorded and hashed into its run id."""
@@ -115,9 +117,9 @@ def get_experiment(name: str) -> Experiment:
     return _REGISTRY[name]
 
 
-def experiment_names() -> tuple:
-    """The names of the registered experiments, in registration order."""
-    return tuple(_REGISTRY)
+def experiment_names(*, report: bool = False) -> tuple:
+    """The names of the registered experiments, in registration order (``report``: those it tables)."""
+    return tuple(n for n, e in _REGISTRY.items() if e.in_report or not report)
 
 
 def config_dict(cfg) -> dict:

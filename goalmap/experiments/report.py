@@ -107,7 +107,7 @@ def load_full_results(results_dir) -> tuple[dict, dict]:
     others.
     """
     records, missing = {}, {}
-    for name in experiment_names():
+    for name in experiment_names(report=True):
         records[name], missing[name] = [], []
         for key, runs in group_runs(plan_runs(name, "full")).items():
             good = []
@@ -130,7 +130,7 @@ def skipped_files(results_dir) -> list[tuple[str, str]]:
     changed config), and files that fail validation.
     """
     results_dir = Path(results_dir)
-    planned = {str(r.path(results_dir)) for name in experiment_names() for r in plan_runs(name, "full")}
+    planned = {str(r.path(results_dir)) for name in experiment_names(report=True) for r in plan_runs(name, "full")}
     out = []
     for p in sorted(results_dir.glob("*/*.json")):
         try:
@@ -323,7 +323,7 @@ def steps_data(results_dir) -> list[dict]:
     records, missing = load_full_results(Path(results_dir))
     thr = thresholds()
     out = []
-    for exp in experiment_names():
+    for exp in experiment_names(report=True):
         curves = _curves(records[exp])
         absent = {(t, m): (p, n) for t, m, p, n in missing[exp]}
         for task in get_experiment(exp).task_names():

@@ -1,0 +1,114 @@
+"""Experiment T1 (ours, beyond the paper): which goal space maps trajectory instructions to policies best?
+
+On the trajectory tasks the follower's buffer usually holds a successful
+policy for every instruction (the oracle, :func:`goalmap.analysis.buffer_scores`,
+finds it) while the follower picks a worse one: the loss is in the mapping
+from instructions to goals. This experiment runs Experiment 1's grid (to
+200k steps) on both trajectory tasks for each variant of that mapping, and
+records the oracle at every budget:
+
+- ``ours``: the task's goal ``(o_mid, o_T)``, CEM then the nearest goal (the default so far);
+- ``ours-latent``: ``Dist_phi`` on the encoder's latent ``h`` (the paper's reading), by enumeration;
+- ``ours-latent-cem``: the same, searched by CEM in the latent box, GSP by the nearest latent;
+- ``ours-points``: 8 points of the trajectory equally spaced in time (a control), by enumeration;
+- ``ours-latent-focus``: ``ours-latent`` on a buffer whose GEP drew 20% of its goals at the
+  demonstrations' goals (concurrent training, paper section 3.1).
+
+The rule that picks the new default, written before the runs: the lowest
+mean score over both trajectory tasks at 100k steps, averaged over the
+seeds; a variant whose score at 200k is worse than at 100k by more than the
+seeds' 95% interval is out; ties (within 0.005) go to the cheaper variant
+(enumeration before CEM, no focus before focus).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, replace
+
+import numpy as np
+
+from goalmap.experiments.registry import Experiment, register_experiment
+from goalmap.tasks import make_task
+
+#: The variants: method name -> (FollowerConfig fields, GEP focus fraction).
+VARIANTS = {
+    "ours": ({}, 0.0),
+    "ours-latent": ({"goal_space": "latent", "search": "enumerate"}, 0.0),
+    "ours-latent-cem": ({"goal_space": "latent", "search": "cem"}, 0.0),
+    "ours-points": ({"goal_space": "points", "search": "enumerate"}, 0.0),
+    "ours-latent-focus": ({"goal_space": "latent", "search": "enumerate"}, 0.2),
+}
+
+
+@dataclass(frozen=True)
+class TrajectoryGoalsConfig:
+    """T1: score against GEP steps for each goal space, with the oracle."""
+
+    grid: tuple = (1_000, 2_000, 5_000, 10_000, 20_000, 50_000, 100_000, 200_000)
+    """GEP budgets at which every variant is scored."""
+    demos_per_instruction: int = 5
+    """Demonstrations per instruction (observations only)."""
+
+
+def _follower_config(method: str, profile: str):
+    from goalmap.follower import FollowerConfig
+    from goalmap.profiles import get_profile
+
+    fields, _ = VARIANTS[method]
+    return replace(FollowerConfig(encoders=get_profile(profile).encoders), **fields)
+
+
+def variant_settings(task_name: str, method: str, profile: str) -> dict:
+    """Every setting of a T1 run (as :func:`goalmap.experiments.definitions.method_settings`)."""
+    from goalmap.exploration import GEPConfig
+
+    task = make_task(task_name)
+    out = {"task": task.identity(),
+           "demonstrator": {**asdict(task.demo_config), **task.environment.demonstrator_settings},
+           "follower": _follower_config(method, profile).resolved(task),
+           "exploration": asdict(GEPConfig(focus_fraction=VARIANTS[method][1]))}
+    return json.loads(json.dumps(out))
+
+
+def run_trajectory_goals(task_name: str, method: str, seed: int, profile: str, cfg: TrajectoryGoalsConfig) -> list:
+    """One variant on one trajectory task: fit and follow at every budget, with the oracle beside."""
+    from goalmap.analysis import buffer_scores
+    from goalmap.exploration import GEPConfig, explore
+    from goalmap.follower import InstructionFollower
+
+    if method not in VARIANTS:
+        raise ValueError(f"method must be one of {tuple(VARIANTS)}, got {method!r}")
+    task = make_task(task_name)
+    demos = task.demonstrate(cfg.demos_per_instruction, seed)
+    focus = VARIANTS[method][1]
+    buffer = explore(task, max(cfg.grid), seed=seed, config=GEPConfig(focus_fraction=focus),
+                     focus_goals=task.goals(demos) if focus else None)
+    config = _follower_config(method, profile)
+    out = []
+    for b in cfg.grid:
+        head = buffer.head(b)
+        scores = InstructionFollower(config).fit(task, head, demos, seed=seed).evaluate(task, seed=seed)
+        oracle = buffer_scores(task, head).min(axis=1)  # the best entry of this buffer, by the metric
+        out.append({"steps": int(b), "steps_spent": int(head.steps), "score": float(scores.mean()),
+                    "success": float(task.success(scores).mean()), "scores": scores.tolist(),
+                    "oracle": float(oracle.mean()), "oracle_success": float(task.success(oracle).mean()),
+                    "oracle_scores": oracle.tolist()})
+    return out
+
+
+TRAJECTORY_GOALS = register_experiment(Experiment(
+    name="trajectory-goals", label="T1", title="Goal spaces on the trajectory tasks", paper="ours",
+    x_label="GEP environment steps",
+    configs={"quick": TrajectoryGoalsConfig(grid=(500, 1_000, 2_000), demos_per_instruction=3),
+             "full": TrajectoryGoalsConfig()},
+    methods=tuple(VARIANTS), runner=run_trajectory_goals, chapter="notebooks/04_following_instructions",
+    tasks=("masspoint-traj", "reacher-traj"), settings=variant_settings, in_report=False,
+))
+
+
+def oracle_curve(records: list) -> dict:
+    """The oracle's mean over seeds at each budget of T1 ``records`` of one task: ``{"x", "mean"}``."""
+    n = min(len(r["curve"]) for r in records)
+    return {"x": np.array([records[0]["curve"][i]["steps"] for i in range(n)], dtype=np.float64),
+            "mean": np.array([np.mean([r["curve"][i]["oracle"] for r in records]) for i in range(n)])}
