@@ -169,6 +169,8 @@ def explore(task, budget_steps: int, *, noise: float | None = None, seed: int = 
     training); ignored when that fraction is 0.
     """
     config = GEPConfig() if config is None else config
+    if not isinstance(config, GEPConfig):
+        raise TypeError(f"config must be a GEPConfig or None, got {type(config).__name__}")
     if noise is not None:
         if not isinstance(config, GEPConfig):
             raise TypeError(f"config must be a GEPConfig or None, got {type(config).__name__}")

@@ -196,8 +196,24 @@ def _cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
+#: The code this process runs, read when it starts (files changed later do not change it).
+_STARTUP = {}
+
+
+def _startup() -> dict:
+    if not _STARTUP:
+        _STARTUP.update(code_hash=code_hash(), git_commit=_git_commit())
+    return _STARTUP
+
+
 def provenance() -> dict:
-    """Where a result comes from: code, versions, machine (recorded in every new results file)."""
+    """Where a result comes from: code, versions, machine (recorded in every new results file).
+
+    The code hash and git commit are those of the code when the process
+    started (:func:`_startup`, called when :mod:`goalmap.experiments` is
+    imported), so that a commit made while a sweep runs is not credited with
+    its results.
+    """
     from importlib.metadata import PackageNotFoundError, version
 
     def v(pkg):
@@ -208,8 +224,9 @@ def provenance() -> dict:
 
     import torch
 
+    start = _startup()
     return {
-        "code_hash": code_hash(), "git_commit": _git_commit(),
+        "code_hash": start["code_hash"], "git_commit": start["git_commit"],
         "python": platform.python_version(),
         "versions": {p: v(p) for p in ("goalmap", "numpy", "scipy", "torch", "mujoco", "gymnasium",
                                        "stable-baselines3")},

@@ -34,6 +34,7 @@ from goalmap.experiments.registry import config_dict, config_from_dict, get_expe
 from goalmap.experiments.results import (
     RESULT_KEYS,
     Run,
+    _startup,
     load_results,
     provenance,
     quarantine,
@@ -41,6 +42,8 @@ from goalmap.experiments.results import (
     validate_result,
 )
 from goalmap.io import write_json_atomic
+
+_startup()  # the code this process runs: read now, before any run
 
 __all__ = ["RESULT_KEYS", "Run", "execute", "load_results", "plan_runs", "run_sweep", "validate_result"]
 
