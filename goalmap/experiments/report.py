@@ -130,7 +130,7 @@ def skipped_files(results_dir) -> list[tuple[str, str]]:
     changed config), and files that fail validation.
     """
     results_dir = Path(results_dir)
-    planned = {str(r.path(results_dir)) for name in experiment_names(report=True) for r in plan_runs(name, "full")}
+    planned = {str(r.path(results_dir)) for name in experiment_names() for r in plan_runs(name, "full")}
     out = []
     for p in sorted(results_dir.glob("*/*.json")):
         try:
