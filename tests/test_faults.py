@@ -301,3 +301,28 @@ def test_python_m_goalmap_and_version():
     r = _cli("experiment", "--help")
     assert "ours-sigma0.01" in r.stdout and "noise-ablation" in r.stdout and "example:" in r.stdout
     assert "masspoint-traj" in r.stdout
+
+
+def test_an_unwritable_output_folder_is_refused_before_computing(tmp_path, monkeypatch):
+    from goalmap import cli
+
+    # as root every folder is writable: what the OS answers is simulated
+    monkeypatch.setattr(cli.os, "access", lambda path, mode: False)
+    with pytest.raises(ValueError, match="--save .*cannot write"):
+        cli.check_output_dir(tmp_path / "new" / "run", "--save", follower=True)
+    with pytest.raises(ValueError, match="--figure.*cannot write"):
+        cli.check_output_file(tmp_path / "f.png", "--figure")
+
+
+def test_a_figure_that_fails_cannot_lose_the_follower(tmp_path, monkeypatch):
+    from goalmap import cli, plots
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("the figure failed")
+
+    monkeypatch.setattr(plots, "draw_followed", broken)
+    with pytest.raises(RuntimeError, match="the figure failed"):
+        cli.main(["follow", "masspoint-goal", "--budget-steps", "2000", "--demos", "1", "--quiet",
+                  "--save", str(tmp_path / "run")])
+    follower = goalmap.InstructionFollower.load(tmp_path / "run")  # saved whole before the figure
+    assert follower.buffer.steps <= 2000 and (tmp_path / "run" / "scores.json").is_file()
