@@ -12,6 +12,10 @@ from __future__ import annotations
 import numpy as np
 
 from goalmap.buffer import Buffer
+from goalmap.goal_spaces import point_features
+
+SHAPE_POINTS = 16
+"""Points per trajectory of the \"nearest in shape\" rule of :func:`reference_picks`."""
 
 
 def buffer_scores(task, buffer: Buffer) -> np.ndarray:
@@ -48,6 +52,9 @@ def reference_picks(follower, task, demos) -> dict:
       median goal of the instruction's demonstrations;
     - ``"nearest to (w, t)"`` (trajectory tasks): the entry whose goal
       ``(o_mid, o_T)`` is nearest (waypoint, target);
+    - ``"nearest in shape"`` (trajectory tasks): the entry whose :data:`SHAPE_POINTS` points,
+      equally spaced in time, are nearest (Euclidean) the mean of the demonstrations' points: the
+      trajectory most like the demonstrations, whatever its score;
     - ``"best in the buffer"``: the entry of least metric (an oracle).
     """
     n, buffer = task.n_instructions, follower.buffer
@@ -58,6 +65,7 @@ def reference_picks(follower, task, demos) -> dict:
     way, tgt = task.instruction_points(np.arange(n))
     if not np.isnan(way).any():
         picks["nearest to (w, t)"] = buffer.nearest(np.concatenate([way, tgt], axis=1))[1][:, 0]
+        picks["nearest in shape"] = nearest_in_shape(task, buffer, demos)
     picks["best in the buffer"] = buffer_scores(task, buffer).argmin(axis=1)
     return picks
 
@@ -67,3 +75,19 @@ def reference_scores(follower, task, demos) -> dict:
     scores = buffer_scores(task, follower.buffer)
     rows = np.arange(task.n_instructions)
     return {rule: scores[rows, idx] for rule, idx in reference_picks(follower, task, demos).items()}
+
+
+def nearest_in_shape(task, buffer: Buffer, demos, points: int = SHAPE_POINTS) -> np.ndarray:
+    """``(n_instructions,)``: per instruction, the buffer entry most like its demonstrations in shape.
+
+    Each trajectory is summarised by ``points`` observations equally spaced in
+    time (:func:`goalmap.goal_spaces.point_features`); the pick is the entry
+    nearest the mean summary of the instruction's demonstrations. Set against
+    the oracle it shows whether a buffer holds policies that both resemble the
+    demonstrations and succeed.
+    """
+    fb = point_features(buffer.trajectories(), points)
+    fd = point_features(demos.trajectories() if hasattr(demos, "trajectories") else demos, points)
+    idx = np.asarray(demos.instruction_indices)
+    means = np.stack([fd[idx == k].mean(axis=0) for k in range(task.n_instructions)])
+    return np.array([np.linalg.norm(fb - m, axis=1).argmin() for m in means], dtype=np.int64)

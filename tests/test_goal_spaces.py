@@ -93,3 +93,50 @@ def test_a_trajectory_goals_run_records_the_oracle_below_the_follower(method):
     for p in curve:  # the oracle is the best entry of the buffer: no choice of entry does better
         assert all(o <= s + 1e-9 for o, s in zip(p["oracle_scores"], p["scores"]))
         assert p["oracle"] <= p["score"] + 1e-9
+
+
+def test_nearest_in_shape_picks_the_entry_most_like_the_demonstrations(traj):
+    from goalmap.analysis import nearest_in_shape
+
+    task, buffer, demos = traj
+    picks = nearest_in_shape(task, buffer, demos)
+    assert picks.shape == (task.n_instructions,)
+    fb = point_features(buffer.trajectories(), 16)
+    fd = point_features(demos.trajectories(), 16)
+    for k, pick in enumerate(picks):  # no other entry is nearer the demonstrations' mean summary
+        d = np.linalg.norm(fb - fd[demos.instruction_indices == k].mean(axis=0), axis=1)
+        assert d[pick] == d.min()
+    # a buffer holding the demonstrations themselves picks, for each instruction, one of its own demonstrations
+    from goalmap.buffer import Buffer
+
+    own = Buffer(task.name, task.goals(demos), np.zeros((len(demos), task.param_dim)), demos.obs, demos.lengths,
+                 int(demos.lengths.sum()))
+    picks = nearest_in_shape(task, own, demos)
+    assert np.array_equal(demos.instruction_indices[picks], np.arange(task.n_instructions))
+
+
+def _t1_record(task, method, seed, scores, oracle):
+    points = [{"steps": b, "score": s, "success": float(s <= 0.1), "scores": [s] * 10, "oracle": o,
+               "oracle_success": float(o <= 0.1), "oracle_scores": [o] * 10}
+              for b, s, o in zip((10_000, 100_000, 200_000), scores, oracle)]
+    return {"task": task, "method": method, "seed": seed, "curve": points}
+
+
+def test_variant_table_means_intervals_and_the_oracle_once_per_buffer():
+    from scipy import stats
+
+    from goalmap.experiments.trajectory_goals import variant_markdown, variant_table
+
+    recs = [_t1_record("masspoint-traj", "ours", s, (0.3, 0.2 + 0.01 * s, 0.2), (0.1, 0.05, 0.04)) for s in range(3)]
+    recs += [_t1_record("masspoint-traj", "ours-latent", s, (0.2, 0.08, 0.07), (0.1, 0.05, 0.04)) for s in range(3)]
+    recs += [_t1_record("masspoint-traj", "ours-latent-focus", 0, (0.2, 0.09, 0.05), (0.09, 0.01, 0.01))]
+    rows = {r["method"]: r for r in variant_table(recs)}
+    assert set(rows) == {"ours", "ours-latent", "ours-latent-focus", "oracle"}
+    assert rows["ours"]["score"][100_000] == pytest.approx(0.21)
+    half = stats.t.ppf(0.975, 2) * np.std([0.2, 0.21, 0.22], ddof=1) / np.sqrt(3)
+    assert rows["ours"]["interval"][100_000] == pytest.approx((0.21 - half, 0.21 + half))
+    assert rows["ours-latent"]["successes"][100_000] == 10.0 and rows["ours"]["successes"][100_000] == 0.0
+    # the oracle of the uniform GEP's buffers: one per seed, not one per variant; the focused buffer's is apart
+    assert rows["oracle"]["n"] == 3 and rows["oracle"]["score"][100_000] == pytest.approx(0.05)
+    assert rows["ours-latent-focus"]["interval"][100_000] is None
+    assert "0.210 [" in variant_markdown(recs)

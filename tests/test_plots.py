@@ -216,3 +216,41 @@ def test_markdown_table():
     assert table.splitlines() == ["| code | meaning |", "|---|---|", "| 1 0 | a\\|b |", "| 0 1 | c |"]
     with pytest.raises(ValueError, match="cells"):
         plots.markdown_table(["a", "b"], [["1"]])
+
+
+def test_draw_picks_one_line_per_rule_per_instruction():
+    from goalmap.analysis import buffer_scores
+    from goalmap.exploration import explore
+
+    t = make_task("masspoint-traj")
+    buffer, demos = explore(t, 2_000, seed=0), t.demonstrate(2, seed=0)
+    metric = buffer_scores(t, buffer)
+    picks = {"best": metric.argmin(axis=1), "worst": metric.argmax(axis=1)}
+    fig = Figure(figsize=(10, 4))
+    FigureCanvasAgg(fig)
+    panels = plots.draw_picks(fig.subplots(2, 5), t, buffer, demos, picks, scores=metric)
+    assert len(panels) == t.n_instructions
+    for k, ax in enumerate(panels):
+        labels = ax.get_legend_handles_labels()[1]
+        assert labels == [f"best: {metric[k].min():.2f}", f"worst: {metric[k].max():.2f}"]
+    with pytest.raises(ValueError, match="picks"):
+        plots.draw_picks(fig.subplots(2, 5), t, buffer, demos, {str(i): picks["best"] for i in range(6)})
+
+
+def test_trajectory_goals_figure_draws_every_variant_and_the_oracles():
+    from goalmap.experiments import thresholds
+
+    def record(task, method, seed, level):
+        curve = [{"steps": b, "score": level / b ** 0.2, "success": 0.0, "scores": [0.0], "oracle": 0.5 / b ** 0.2,
+                  "oracle_success": 0.0, "oracle_scores": [0.0]} for b in (1_000, 10_000, 100_000)]
+        return {"experiment": "trajectory-goals", "task": task, "method": method, "seed": seed, "curve": curve}
+
+    recs = [record(t, m, s, 2.0) for t in ("masspoint-traj", "reacher-traj")
+            for m in ("ours", "ours-latent", "ours-latent-focus") for s in (0, 1)]
+    fig = plots.figure_trajectory_goals(recs, thresholds())
+    ax = fig.axes[0]
+    assert {line.get_gid() for line in ax.get_lines()} >= {"curve-ours", "curve-ours-latent", "oracle"}
+    oracles = [line for line in ax.get_lines() if line.get_gid() == "oracle"]
+    assert [line.get_label() for line in oracles] == ["oracle (n=2)", "oracle, focused GEP (n=2)"]
+    assert np.allclose(oracles[0].get_ydata(), [0.5 / b ** 0.2 for b in (1_000, 10_000, 100_000)])
+    assert plots.method_color("ours-latent") != plots.method_color("ours")

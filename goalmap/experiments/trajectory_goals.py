@@ -112,3 +112,57 @@ def oracle_curve(records: list) -> dict:
     n = min(len(r["curve"]) for r in records)
     return {"x": np.array([records[0]["curve"][i]["steps"] for i in range(n)], dtype=np.float64),
             "mean": np.array([np.mean([r["curve"][i]["oracle"] for r in records]) for i in range(n)])}
+
+
+def variant_table(records: list, budgets=(10_000, 100_000, 200_000)) -> list[dict]:
+    """T1 ``records`` summarised: one row per (task, variant) and per task's oracle, at ``budgets``.
+
+    Each row: ``task``, ``method`` (``"oracle"`` for the uniform GEP's
+    buffer), ``n`` seeds, and per budget ``b`` the mean score ``score[b]``,
+    its 95% interval ``interval[b]`` (Student's t over seeds; ``None`` for one
+    seed) and the mean number of successful instructions ``successes[b]``.
+    """
+    from scipy import stats
+
+    def summary(values):
+        v = np.asarray(values, dtype=np.float64)
+        half = stats.t.ppf(0.975, len(v) - 1) * v.std(ddof=1) / np.sqrt(len(v)) if len(v) > 1 else None
+        return float(v.mean()), None if half is None else (float(v.mean() - half), float(v.mean() + half))
+
+    def at(record, b):
+        return next(p for p in record["curve"] if p["steps"] == b)
+
+    rows = []
+    for task in sorted({r["task"] for r in records}):
+        mine = [r for r in records if r["task"] == task]
+        uniform = {r["seed"]: r for r in mine if VARIANTS[r["method"]][1] == 0}
+        groups = [(m, [r for r in mine if r["method"] == m]) for m in VARIANTS]
+        groups.append(("oracle", list(uniform.values())))
+        for method, recs in groups:
+            if not recs:
+                continue
+            key = ("oracle", "oracle_success") if method == "oracle" else ("score", "success")
+            row = {"task": task, "method": method, "n": len(recs), "score": {}, "interval": {}, "successes": {}}
+            for b in budgets:
+                n_instr = len(at(recs[0], b)["scores"])
+                row["score"][b], row["interval"][b] = summary([at(r, b)[key[0]] for r in recs])
+                row["successes"][b] = float(np.mean([at(r, b)[key[1]] for r in recs]) * n_instr)
+            rows.append(row)
+    return rows
+
+
+def variant_markdown(records: list, budgets=(10_000, 100_000, 200_000)) -> str:
+    """:func:`variant_table` as a Markdown table (score, 95% interval, successes of all instructions)."""
+    from goalmap.tables import markdown_table
+
+    rows = variant_table(records, budgets)
+    head = ["task", "goal space", "seeds"] + [f"{b // 1000}k steps" for b in budgets]
+    body = []
+    for row in rows:
+        cells = []
+        for b in budgets:
+            iv = row["interval"][b]
+            span = "" if iv is None else f" [{iv[0]:.3f}, {iv[1]:.3f}]"
+            cells.append(f"{row['score'][b]:.3f}{span}, {row['successes'][b]:.1f} ok")
+        body.append([f"`{row['task']}`", row["method"], row["n"], *cells])
+    return markdown_table(head, body)

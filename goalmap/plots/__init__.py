@@ -25,12 +25,19 @@ from goalmap.plots.arenas import (
     render_arena_rgb,
     short_meaning,
 )
-from goalmap.plots.experiments import draw_experiment_panel, figure_experiment, figure_steps_to_threshold
+from goalmap.plots.experiments import (
+    draw_experiment_panel,
+    draw_oracle,
+    figure_experiment,
+    figure_steps_to_threshold,
+    figure_trajectory_goals,
+)
 from goalmap.plots.exploration import draw_exploration_snapshots, draw_goals, draw_seed_curve, goal_positions
 from goalmap.plots.follower import (
     draw_cem_iterations,
     draw_followed,
     draw_heatmap,
+    draw_picks,
     draw_reconstructions,
     draw_score_bars,
     draw_training_curves,
@@ -51,8 +58,8 @@ from goalmap.tables import markdown_table
 __all__ = [
     "ARENA_COLORS", "METHOD_COLORS", "METHOD_LABELS", "VARIANT_COLORS", "arena_limits", "draw_arena", "draw_cem_iterations",
     "draw_experiment_panel", "draw_exploration_snapshots", "draw_followed", "draw_goal_metric", "draw_goals",
-    "draw_heatmap", "draw_instruction_panels", "draw_reconstructions", "draw_score_bars", "draw_seed_curve",
+    "draw_heatmap", "draw_instruction_panels", "draw_oracle", "draw_picks", "draw_reconstructions", "draw_score_bars", "draw_seed_curve",
     "draw_traj_metric", "draw_trajectories", "draw_training_curves", "figure_experiment",
-    "figure_steps_to_threshold", "goal_grid", "goal_positions", "instruction_colors", "markdown_table",
+    "figure_steps_to_threshold", "figure_trajectory_goals", "goal_grid", "goal_positions", "instruction_colors", "markdown_table",
     "method_color", "method_label", "render_arena_rgb", "save_figure", "short_meaning",
 ]

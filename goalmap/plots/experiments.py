@@ -14,7 +14,8 @@ from goalmap.experiments.registry import get_experiment
 from goalmap.experiments.summary import group, mean_curve
 from goalmap.plots.style import method_color, method_label, save_figure
 
-__all__ = ["draw_experiment_panel", "figure_experiment", "figure_steps_to_threshold"]
+__all__ = ["draw_experiment_panel", "draw_oracle", "figure_experiment", "figure_steps_to_threshold",
+           "figure_trajectory_goals"]
 
 
 def draw_experiment_panel(ax, records, task_name: str, threshold: float, *, x: str = "steps"):
@@ -37,12 +38,13 @@ def draw_experiment_panel(ax, records, task_name: str, threshold: float, *, x: s
     ax.grid(True, which="major", alpha=0.3)
 
 
-def figure_experiment(records, experiment: str, thresholds: dict, *, save_to=None, tasks=None):
+def figure_experiment(records, experiment: str, thresholds: dict, *, save_to=None, tasks=None, overlay=None):
     """The figure of ``experiment``: a grid over its tasks, two panels a row.
 
-    ``thresholds`` maps task names to success thresholds. With ``save_to`` (a
-    path without suffix) the figure is also written as PNG and SVG. Returns
-    the matplotlib figure.
+    ``thresholds`` maps task names to success thresholds. ``overlay(ax,
+    task_name, records)`` (optional) draws more on each panel, before the
+    legend is gathered. With ``save_to`` (a path without suffix) the figure is
+    also written as PNG and SVG. Returns the matplotlib figure.
     """
     from matplotlib.figure import Figure
 
@@ -57,6 +59,8 @@ def figure_experiment(records, experiment: str, thresholds: dict, *, save_to=Non
         ax.set_axis_off()
     for ax, task_name in zip(axes, tasks):
         draw_experiment_panel(ax, recs, task_name, thresholds[task_name])
+        if overlay is not None:
+            overlay(ax, task_name, [r for r in recs if r["task"] == task_name])
         ax.set_xlabel(exp.x_label, fontsize=8)
     handles, labels = {}, {}
     for ax in axes:
@@ -66,7 +70,7 @@ def figure_experiment(records, experiment: str, thresholds: dict, *, save_to=Non
             labels.setdefault(key, lab)
     if handles:
         fig.legend(list(handles.values()), list(labels.values()), loc="outside lower center",
-                   ncols=len(handles), frameon=False)
+                   ncols=min(len(handles), 4), frameon=False)
     fig.suptitle(exp.heading + "  (dashed: success threshold)")
     return save_figure(fig, save_to)
 
@@ -118,3 +122,28 @@ def figure_steps_to_threshold(rows, *, save_to=None):
     fig.suptitle("Steps to the success threshold (open marker and arrow: not reached within the budget)",
                  fontsize=10)
     return save_figure(fig, save_to)
+
+
+def draw_oracle(ax, records):
+    """The oracle of T1 ``records`` of one task (the best buffer entry per instruction, mean over seeds).
+
+    The variants that explore alike share a buffer and so an oracle: one line
+    for the uniform GEP's buffer (black) and one for the focused GEP's (grey,
+    dotted), where there are such records.
+    """
+    from goalmap.experiments.trajectory_goals import VARIANTS, oracle_curve
+
+    for focused, style, label in ((False, dict(color="k", ls="-."), "oracle"),
+                                  (True, dict(color="0.5", ls=":"), "oracle, focused GEP")):
+        mine = [r for r in records if (VARIANTS.get(r["method"], ({}, 0.0))[1] > 0) == focused]
+        if not mine:
+            continue
+        seeds = {r["seed"]: r for r in mine}  # one buffer per seed
+        c = oracle_curve(list(seeds.values()))
+        ax.plot(c["x"], c["mean"], lw=1.4, label=f"{label} (n={len(seeds)})", gid="oracle", **style)
+
+
+def figure_trajectory_goals(records, thresholds: dict, *, save_to=None):
+    """Experiment T1's figure: every goal space's score against GEP steps, with the oracle as a line."""
+    return figure_experiment(records, "trajectory-goals", thresholds, save_to=save_to,
+                             overlay=lambda ax, task_name, recs: draw_oracle(ax, recs))

@@ -10,8 +10,11 @@ from goalmap.plots.arenas import draw_instruction_panels, draw_trajectories, sho
 from goalmap.plots.exploration import goal_positions
 from goalmap.trajectories import Trajectories
 
-__all__ = ["draw_cem_iterations", "draw_followed", "draw_heatmap", "draw_reconstructions", "draw_score_bars",
-           "draw_training_curves", "goal_grid"]
+__all__ = ["PICK_COLORS", "draw_cem_iterations", "draw_followed", "draw_heatmap", "draw_picks", "draw_reconstructions",
+           "draw_score_bars", "draw_training_curves", "goal_grid"]
+
+#: Colours of the rules of :func:`draw_picks`, in order (tab10 entries no method uses).
+PICK_COLORS = ("#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf")
 
 
 def goal_grid(task, resolution: int = 61, *, o_mid=None):
@@ -178,3 +181,28 @@ def draw_score_bars(ax, task, scores: dict):
     ax.set_ylabel("score (lower is better)")
     ax.legend(frameon=False, fontsize=7)
     return bars
+
+
+def draw_picks(axes, task, buffer, demos, picks: dict, scores=None):
+    """Per instruction, the buffer trajectories that several rules pick, over the demonstrations.
+
+    ``picks`` maps a rule's name to ``(n_instructions,)`` buffer indices (as
+    :func:`goalmap.analysis.reference_picks` returns); ``scores``, the
+    ``(n_instructions, len(buffer))`` metric (:func:`goalmap.analysis.buffer_scores`),
+    adds each pick's score to the legend. Demonstrations are thin and grey;
+    the rules' picks are drawn in :data:`PICK_COLORS`. Returns the panels.
+    """
+    if len(picks) > len(PICK_COLORS):
+        raise ValueError(f"picks holds {len(picks)} rules; at most {len(PICK_COLORS)} can be drawn")
+    panels = draw_instruction_panels(axes, task)
+    tr = buffer.trajectories()
+    for k, ax in enumerate(panels):
+        rows = np.flatnonzero(np.asarray(demos.instruction_indices) == k)
+        shown = Trajectories(np.asarray(demos.obs)[rows], np.asarray(demos.lengths)[rows])
+        draw_trajectories(ax, shown, color="0.45", alpha=0.6, lw=0.7, end_marker=False)
+        for (rule, idx), color in zip(picks.items(), PICK_COLORS):
+            (line,) = draw_trajectories(ax, tr.subset(np.array([idx[k]])), color=color, alpha=0.95, lw=1.6)
+            label = rule if scores is None else f"{rule}: {scores[k, idx[k]]:.2f}"
+            line.set_label(label)
+        ax.legend(fontsize=6, loc="lower left", frameon=False, handlelength=1.2)
+    return panels

@@ -15,10 +15,15 @@ METHOD_COLORS = {
     "random": "#7f7f7f",  # tab:gray
 }
 #: Variants of a method in shades of its colour (the noise levels of ours; 0.1 is ours' default).
-VARIANT_COLORS = {"ours-sigma0.01": "#9ecae1", "ours-sigma0.1": "#1f77b4", "ours-sigma0.5": "#08306b"}
+VARIANT_COLORS = {"ours-sigma0.01": "#9ecae1", "ours-sigma0.1": "#1f77b4", "ours-sigma0.5": "#08306b",
+                  # the goal spaces of experiment T1 (goalmap.experiments.trajectory_goals)
+                  "ours-latent": "#17becf", "ours-latent-cem": "#9467bd", "ours-points": "#8c564b",
+                  "ours-latent-focus": "#e377c2"}
 
 #: One label per method, the same in every figure and table of the book.
-METHOD_LABELS = {"ours": "ours", "ppo": "PPO", "bc": "BC", "random": "random"}
+METHOD_LABELS = {"ours": "ours", "ppo": "PPO", "bc": "BC", "random": "random",
+                 "ours-latent": "ours, latent h", "ours-latent-cem": "ours, latent h, CEM",
+                 "ours-points": "ours, 8 points", "ours-latent-focus": "ours, latent h, focused GEP"}
 
 
 def method_color(method: str):
