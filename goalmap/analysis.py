@@ -13,11 +13,13 @@ import numpy as np
 
 from goalmap.buffer import Buffer
 from goalmap.goal_spaces import point_features
+from goalmap.timing import phase
 
 SHAPE_POINTS = 16
 """Points per trajectory of the \"nearest in shape\" rule of :func:`reference_picks`."""
 
 
+@phase("oracle")
 def buffer_scores(task, buffer: Buffer) -> np.ndarray:
     """``(n_instructions, len(buffer))``: the metric of every buffer entry for every instruction.
 

@@ -199,10 +199,11 @@ def add_experiment_parser(sub) -> None:
                                    "written to RESULTS/<experiment>/<run-id>.json and skipped by a rerun.",
                        epilog="experiments:\n" + "\n".join(lines) + f"\ntasks: {', '.join(task_names())}\n\n"
                               "example: goalmap experiment data-efficiency --profile quick --task masspoint-goal "
-                              "--method ours --jobs 2",
+                              "--method ours --jobs 2\n"
+                              "         goalmap experiment all --profile full --dry-run",
                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("name", choices=experiment_names(), metavar="NAME",
-                   help=f"the experiment: {', '.join(experiment_names())}")
+    p.add_argument("name", choices=(*experiment_names(), "all"), metavar="NAME",
+                   help=f"the experiment: {', '.join(experiment_names())}, or all (every one, in one sweep)")
     p.add_argument("--profile", choices=("quick", "full"), default="quick", help="budgets (default: quick)")
     p.add_argument("--task", nargs="+", dest="tasks", default=None, metavar="TASK",
                    help=f"tasks (default: all of the experiment's; {', '.join(task_names())})")
@@ -212,17 +213,50 @@ def add_experiment_parser(sub) -> None:
     p.add_argument("--jobs", type=_positive_int, default=None, help="parallel runs (default: the core count)")
     p.add_argument("--results", default="results", help="results folder (default: results)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--dry-run", action="store_true",
+                   help="print the runs the sweep would do and their estimated cost, and run nothing")
+
+
+def plan_all(name: str, profile: str, *, tasks=None, methods=None, seeds=None) -> list:
+    """The runs of experiment ``name``, or of every experiment for ``"all"`` (narrowed to the ``tasks``
+    and ``methods`` each experiment has; ``all`` with a task or method no experiment has is refused)."""
+    from goalmap.experiments import experiment_names, get_experiment, plan_runs
+
+    if name != "all":
+        return plan_runs(name, profile, tasks=tasks, methods=methods, seeds=seeds)
+    runs = []
+    for exp_name in experiment_names():
+        exp = get_experiment(exp_name)
+        t = [x for x in tasks if x in exp.task_names()] if tasks else None
+        m = [x for x in methods if x in exp.methods] if methods else None
+        if (tasks and not t) or (methods and not m):
+            continue
+        runs += plan_runs(exp_name, profile, tasks=t, methods=m, seeds=seeds)
+    if not runs:
+        raise ValueError(f"no experiment has the tasks {tasks} and methods {methods} given")
+    return runs
 
 
 def run_experiment(args, out=None) -> int:
-    """Run the sweep, then print its steps-to-threshold table."""
+    """Run the sweep (or, with ``--dry-run``, print its plan and cost), then print its steps-to-threshold table."""
     out = sys.stdout if out is None else out  # looked up at call time (stdout may be swapped)
-    from goalmap.experiments import execute, load_results_file, plan_runs, run_sweep, threshold_markdown
+    from goalmap.experiments import PROJECT_ROOT, execute, load_results_file, run_sweep, threshold_markdown
+    from goalmap.experiments.cost import cost_table, estimate
 
-    runs = plan_runs(args.name, args.profile, tasks=args.tasks, methods=args.methods, seeds=args.seeds)
+    runs = plan_all(args.name, args.profile, tasks=args.tasks, methods=args.methods, seeds=args.seeds)
+    jobs = args.jobs or os.cpu_count() or 1
+    costs = estimate(runs, args.results, reference_dirs=[PROJECT_ROOT / "results"])
+    if args.dry_run:
+        print(cost_table(costs, jobs), file=out)
+        return 0
     check_output_dir(Path(args.results), "--results")
-    paths = run_sweep(runs, execute, results_dir=args.results, jobs=args.jobs, progress=not args.quiet)
-    print(threshold_markdown([load_results_file(p) for p in paths]), file=out)
+    weights = {c.run.run_id: c.seconds for c in costs}
+    paths = run_sweep(runs, execute, results_dir=args.results, jobs=jobs, progress=not args.quiet, weights=weights)
+    records = [load_results_file(p) for p in paths]
+    for name in dict.fromkeys(r["experiment"] for r in records):
+        if args.name == "all":
+            print(f"\n{name}:", file=out)
+        print(threshold_markdown([r for r in records if r["experiment"] == name]), file=out)
     return 0
 
 

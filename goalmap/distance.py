@@ -38,6 +38,7 @@ from tqdm import tqdm  # text bars: tqdm.auto warns in notebooks without ipywidg
 from goalmap.boxes import as_bounds, to_unit
 from goalmap.checks import check_positive_int
 from goalmap.threads import torch_threads
+from goalmap.timing import phase
 
 
 @dataclass(frozen=True)
@@ -271,6 +272,7 @@ def _holdout_sample(held, n_demos: int, n_goals: int, limit: int, rng):
     return i, j
 
 
+@phase("Dist_phi fit")
 def fit_distance(demo_codes, demo_embeddings, goals, goal_embeddings, bounds, *,
                  config: DistanceConfig | None = None, seed: int = 0, progress: bool = False) -> DistanceFunction:
     """Train ``Dist_phi`` by Algorithm 1 and return it.

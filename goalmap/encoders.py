@@ -43,6 +43,7 @@ from tqdm import tqdm  # text bars: tqdm.auto warns in notebooks without ipywidg
 from goalmap.boxes import as_bounds, from_unit, to_unit
 from goalmap.checks import check_positive_int
 from goalmap.threads import torch_threads
+from goalmap.timing import phase
 from goalmap.trajectories import Trajectories
 
 __all__ = ["ENCODERS", "AutoencoderConfig", "Encoder", "GoalEncoder", "Seq2SeqAutoencoder", "TrajectoryEncoder",
@@ -293,6 +294,7 @@ class TrajectoryEncoder:
 
     # -- use ---------------------------------------------------------------------------
     @torch.no_grad()
+    @phase("encoding")
     def encode(self, trajectories, batch_size: int = 4096) -> np.ndarray:
         """``(n, latent_dim)`` float64 latent codes ``h = f_traj(tau)``."""
         tr = self._check(trajectories)
@@ -315,6 +317,7 @@ class TrajectoryEncoder:
 
     # -- training ----------------------------------------------------------------------
     @classmethod
+    @phase("encoder fit")
     def fit(cls, trajectories, bounds, *, config: AutoencoderConfig | None = None, seed: int = 0,
             progress: bool = False) -> "TrajectoryEncoder":
         """Train the autoencoder on ``trajectories`` (the buffer's) and return the encoder.

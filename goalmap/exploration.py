@@ -50,6 +50,7 @@ from goalmap.boxes import as_bounds
 from goalmap.buffer import Buffer
 from goalmap.checks import check_bool, check_number
 from goalmap.checks import check_int as _check_int
+from goalmap.timing import phase
 
 METHODS = ("gep", "random")
 
@@ -99,6 +100,7 @@ def _fit_prefix(lengths: np.ndarray, remaining: int) -> int:
     return int(np.searchsorted(np.cumsum(lengths), remaining, side="right"))
 
 
+@phase("exploration")
 def _run(task, budget_steps, config: GEPConfig, seed, method: str, progress: bool, focus_goals=None) -> Buffer:
     """The exploration loop shared by :func:`explore` and :func:`random_search`."""
     budget_steps = _check_int(budget_steps, "budget_steps", 1)

@@ -52,6 +52,7 @@ from goalmap.encoders import Encoder, get_encoder
 from goalmap.follower_config import SEARCHES, FollowerConfig
 from goalmap.goal_spaces import GoalSpace, embed
 from goalmap.io import atomic_writer, new_dir, replace_dir, sha256_file, write_bytes_atomic
+from goalmap.timing import phase
 from goalmap.trajectories import Trajectories
 
 FORMAT_NAME = "goalmap.InstructionFollower"
@@ -288,6 +289,7 @@ class InstructionFollower:
         return CEMResult(res.goals[inverse], res.objective[inverse], res.mu[inverse], res.sigma[inverse],
                          res.iterations, res.stop_reason, history, res.problem_iterations[inverse])
 
+    @phase("search")
     def select(self, codes, *, search: str | None = None, seed: int = 0, record: bool = False) -> Selection:
         """Choose one buffer entry per code, by CEM then the nearest goal, or by enumeration."""
         self._need_fit()
@@ -330,6 +332,7 @@ class InstructionFollower:
         """
         return self.select(codes, search=search, seed=seed).params
 
+    @phase("evaluation")
     def follow(self, task, *, search: str | None = None, seed: int = 0) -> tuple[np.ndarray, Trajectories]:
         """Follow every instruction of ``task``: ``(scores (n_instructions,), trajectories)``."""
         self._need_fit()

@@ -22,6 +22,7 @@ from goalmap.checks import check_int
 from goalmap.demonstrators import demonstrate
 from goalmap.envs import DemoConfig, get_environment, task_names
 from goalmap.policies import MLPPolicy
+from goalmap.timing import phase
 from goalmap.trajectories import Demos, Trajectories, pad_after_end
 
 INSTRUCTION_SETS = ("onehot", "random-binary")
@@ -189,6 +190,7 @@ class Task:
         """Parameters of one controller."""
         return self.policy.param_dim
 
+    @phase("rollouts")
     def rollout(self, params, *, seed=None) -> Trajectories:
         """Roll out every row of ``params`` (``(n, param_dim)``) at once."""
         params = np.asarray(params, dtype=np.float64)
@@ -266,6 +268,7 @@ class Task:
         return np.asarray(scores) <= self.success_threshold
 
     # -- demonstrations ---------------------------------------------------------------
+    @phase("demonstrations")
     def demonstrate(self, demos_per_instruction: int | None = None, seed: int = 0, *,
                     config: DemoConfig | None = None, n_per_instruction: int | None = None) -> Demos:
         """``demos_per_instruction`` scripted demonstrations of every instruction (seeded).

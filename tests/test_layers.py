@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[1] / "goalmap"
 LAYERS = [
     ("data types and utilities", {"goalmap.checks", "goalmap.io", "goalmap.boxes", "goalmap.tables",
                                   "goalmap.metrics", "goalmap.trajectories", "goalmap.policies",
-                                  "goalmap.threads", "goalmap.version"}),
+                                  "goalmap.threads", "goalmap.timing", "goalmap.version"}),
     ("environments", {"goalmap.envs", "goalmap.envs."}),
     ("demonstrators", {"goalmap.demonstrators"}),
     ("tasks", {"goalmap.tasks"}),
@@ -30,7 +30,8 @@ LAYERS = [
     ("baselines", {"goalmap.baselines", "goalmap.baselines."}),
     ("experiments", {"goalmap.experiments", "goalmap.experiments.registry", "goalmap.experiments.runner",
                      "goalmap.experiments.summary", "goalmap.experiments.definitions",
-                     "goalmap.experiments.results", "goalmap.experiments.trajectory_goals"}),
+                     "goalmap.experiments.results", "goalmap.experiments.trajectory_goals",
+                     "goalmap.experiments.cost"}),
     ("plots", {"goalmap.plots", "goalmap.plots."}),
     ("report, chapters and CLI", {"goalmap.experiments.report", "goalmap.experiments.chapter", "goalmap.cli",
                                   "goalmap", "goalmap.__main__"}),

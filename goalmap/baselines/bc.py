@@ -36,6 +36,7 @@ from goalmap.checks import check_positive_int
 from goalmap.io import check_digests, file_digests, write_bytes_atomic
 from goalmap.tasks import Task
 from goalmap.threads import torch_threads
+from goalmap.timing import phase
 from goalmap.trajectories import Demos, Trajectories
 
 
@@ -210,6 +211,7 @@ class BCFollower:
         return cls(net, config, spec, loss_curve)
 
 
+@phase("BC fit")
 def train(task: Task, demos: Demos, *, seed: int = 0, config: BCConfig | None = None,
           progress: bool = False) -> BCFollower:
     """Clone the demonstrator: MSE between the network's and the demonstrated actions.

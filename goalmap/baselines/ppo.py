@@ -46,6 +46,7 @@ from goalmap.checks import check_int, check_positive_int
 from goalmap.io import check_digests, file_digests, write_bytes_atomic
 from goalmap.tasks import Task
 from goalmap.threads import torch_threads
+from goalmap.timing import phase
 from goalmap.trajectories import Trajectories
 
 #: Step counts of experiment E1 (the book, chapters 6 to 9): the default evaluation grid.
@@ -415,6 +416,7 @@ class _Evaluate(BaseCallback):
         self.bar.close()
 
 
+@phase("PPO training")
 def train(task: Task, budget_steps: int, *, seed: int = 0, eval_every: int | None = None,
           eval_at=None, config: PPOConfig | None = None, progress: bool = False,
           code_dim: int | None = None, init: PPOFollower | None = None) -> PPOFollower:

@@ -33,7 +33,8 @@ RESULT_KEYS = {
     "curve": list, "goalmap_version": str, "wall_time_s": float, "run_id": str,
 }
 #: Keys a results file may hold besides (results made before provenance was recorded lack them).
-OPTIONAL_KEYS = {"provenance": dict, "settings": dict}
+OPTIONAL_KEYS = {"provenance": dict, "settings": dict, "phases": dict}
+"""``phases``: seconds per phase of the run (:mod:`goalmap.timing`), where its wall time went."""
 
 
 @dataclass(frozen=True)

@@ -30,6 +30,9 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Callable
 
+import numpy as np
+
+from goalmap import timing
 from goalmap.experiments.registry import config_dict, config_from_dict, get_experiment
 from goalmap.experiments.results import (
     RESULT_KEYS,
@@ -147,11 +150,15 @@ def _die_with(parent: int) -> None:
 def _execute(run: Run, fn: Callable[[Run], list], results_dir: str) -> str:
     from goalmap.version import __version__
 
+    timing.reset()
     t0 = time.perf_counter()
     curve = fn(run)
+    wall = time.perf_counter() - t0
+    phases = {k: round(v, 3) for k, v in sorted(timing.totals().items())}
+    phases["other"] = round(max(0.0, wall - sum(phases.values())), 3)
     record = {
         **asdict(run), "run_id": run.run_id, "curve": curve, "goalmap_version": __version__,
-        "wall_time_s": time.perf_counter() - t0, "provenance": provenance(),
+        "wall_time_s": wall, "phases": phases, "provenance": provenance(),
     }
     write_json_atomic(run.path(results_dir), validate_result(record))
     return run.run_id
@@ -185,12 +192,15 @@ def finished(run: Run, results_dir) -> bool:
 
 
 def run_sweep(runs: list[Run], fn: Callable[[Run], list], *, results_dir="results", jobs: int | None = None,
-              progress: bool = True) -> list[Path]:
+              progress: bool = True, weights: dict | None = None) -> list[Path]:
     """Execute every run of ``runs`` not yet finished, ``jobs`` at a time (see the module docstring).
 
     ``fn(run)`` returns the run's curve (a list of ``{"steps", "score", ...}``
     points) and must be a module-level function (it is sent to the workers).
     With ``jobs=1`` the runs execute in this process, one after the other.
+    ``weights`` (optional, ``{run_id: estimated seconds}``, see
+    :mod:`goalmap.experiments.cost`) makes the progress bar count estimated
+    seconds of compute, so that its time left weighs long runs as such.
     Returns the paths of all the sweep's results, finished before or now.
     """
     from tqdm import tqdm
@@ -199,7 +209,21 @@ def run_sweep(runs: list[Run], fn: Callable[[Run], list], *, results_dir="result
     results_dir = Path(results_dir)
     pending = [r for r in runs if not finished(r, results_dir)]
     jobs = jobs or os.cpu_count() or 1
-    bar = tqdm(total=len(runs), initial=len(runs) - len(pending), desc="runs", disable=not progress)
+    if weights:
+        known = [w for w in weights.values() if w is not None]
+        fill = float(np.mean(known)) if known else 1.0
+        weight = {r.run_id: float(weights.get(r.run_id) or fill) for r in runs}
+        todo = sum(weight[r.run_id] for r in pending)
+        bar = tqdm(total=round(todo), desc=f"{len(pending)} runs", unit="s of compute", disable=not progress)
+    else:
+        weight = {r.run_id: 1 for r in runs}
+        bar = tqdm(total=len(runs), initial=len(runs) - len(pending), desc="runs", disable=not progress)
+    pending_ids = {r.run_id for r in pending}
+
+    def tick(r):
+        if weights and r.run_id not in pending_ids:
+            return
+        bar.update(round(weight[r.run_id]) if weights else 1)
     pool = ProcessPoolExecutor(max_workers=jobs, initializer=_die_with, initargs=(os.getpid(),)) \
         if jobs > 1 else None
     running: dict = {}  # future (or run, in-process) -> run
@@ -211,21 +235,21 @@ def run_sweep(runs: list[Run], fn: Callable[[Run], list], *, results_dir="result
                     break
                 if finished(r, results_dir):  # another sweep finished it
                     pending.remove(r)
-                    bar.update()
+                    tick(r)
                     continue
                 if not try_claim(r, results_dir):
                     continue  # another sweep has it
                 pending.remove(r)
                 if finished(r, results_dir):  # finished between our look and our claim
                     release(r, results_dir)
-                    bar.update()
+                    tick(r)
                     continue
                 if pool is None:
                     try:
                         _execute(r, fn, str(results_dir))
                     finally:
                         release(r, results_dir)
-                    bar.update()
+                    tick(r)
                 else:
                     running[pool.submit(_execute, r, fn, str(results_dir))] = r
             if running:
@@ -236,7 +260,7 @@ def run_sweep(runs: list[Run], fn: Callable[[Run], list], *, results_dir="result
                         fut.result()
                     finally:
                         release(r, results_dir)
-                    bar.update()
+                    tick(r)
                 _refresh(running.values(), results_dir)
             elif pending:  # all that is left is claimed by other sweeps: wait for them
                 time.sleep(POLL)

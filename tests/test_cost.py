@@ -1,0 +1,111 @@
+"""The cost of sweeps: phase timing, estimates from measured results, --dry-run and `experiment all`."""
+
+import io
+import json
+
+import pytest
+
+from goalmap import cli, timing
+from goalmap.experiments import experiment_names, plan_runs, read_result
+from goalmap.experiments.cost import estimate, format_seconds, measured_costs, schedule
+
+
+def test_phases_are_timed_exclusively(monkeypatch):
+    clock = iter([0.0, 1.0, 3.0, 6.0, 10.0])  # enter a, enter b, leave b, enter c... as perf_counter answers
+    monkeypatch.setattr(timing.time, "perf_counter", lambda: next(clock))
+    timing.reset()
+    with timing.phase("a"):  # t = 0
+        with timing.phase("b"):  # t = 1: a's clock stops
+            pass  # t = 3: b took 2, a resumes
+    # t = 6: a took 1 + 3
+    assert timing.totals() == {"a": 4.0, "b": 2.0}
+    timing.reset()
+    assert timing.totals() == {}
+
+
+def test_a_decorated_function_is_timed_each_call(monkeypatch):
+    clock = iter([0.0, 2.0, 5.0, 6.0])
+    monkeypatch.setattr(timing.time, "perf_counter", lambda: next(clock))
+    timing.reset()
+
+    @timing.phase("f")
+    def f():
+        return 1
+
+    assert f() + f() == 2
+    assert timing.totals() == {"f": 3.0}
+
+
+def test_a_run_records_where_its_time_went(tmp_path):
+    from goalmap.experiments import execute, run_sweep
+
+    (run,) = plan_runs("data-efficiency", "quick", tasks=["masspoint-goal"], methods=["ours"], seeds=[0])
+    (path,) = run_sweep([run], execute, results_dir=tmp_path, jobs=1, progress=False)
+    rec = read_result(path)
+    phases = rec["phases"]
+    assert {"exploration", "rollouts", "Dist_phi fit", "search", "evaluation", "other"} <= set(phases)
+    assert all(v >= 0 for v in phases.values())
+    assert sum(phases.values()) == pytest.approx(rec["wall_time_s"], abs=0.01)
+
+
+def _fake_result(root, experiment, task, method, seed, seconds, profile="full"):
+    d = root / experiment
+    d.mkdir(parents=True, exist_ok=True)
+    (d / f"{task}-{method}-s{seed}-x.json").write_text(json.dumps(
+        {"experiment": experiment, "task": task, "method": method, "profile": profile, "wall_time_s": seconds}))
+
+
+def test_estimates_come_from_the_same_runs_then_other_experiments(tmp_path):
+    for seed, secs in enumerate((10.0, 30.0, 20.0)):
+        _fake_result(tmp_path, "data-efficiency", "masspoint-goal", "ours", seed, secs)
+    _fake_result(tmp_path, "data-efficiency", "masspoint-goal", "bc", 0, 4.0)
+    _fake_result(tmp_path, "data-efficiency", "masspoint-goal", "ppo", 0, 99.0, profile="quick")
+    (tmp_path / "data-efficiency" / "broken.json").write_text("{")
+    exact, loose = measured_costs(tmp_path)
+    assert exact[("data-efficiency", "masspoint-goal", "ours", "full")] == 20.0  # the median
+    runs = plan_runs("instruction-swap", "full", tasks=["masspoint-goal"], seeds=[0])
+    runs += plan_runs("data-efficiency", "full", tasks=["masspoint-goal"], seeds=[0])
+    costs = {(c.run.experiment, c.run.method): c for c in estimate(runs, tmp_path)}
+    assert costs["data-efficiency", "ours"].seconds == 20.0 and costs["data-efficiency", "ours"].basis == "same runs"
+    assert costs["instruction-swap", "bc"].seconds == 4.0
+    assert costs["instruction-swap", "bc"].basis == "other experiments"
+    assert costs["data-efficiency", "ppo"].seconds is None  # only a quick run was measured
+    assert not any(c.finished for c in costs.values())
+
+
+def test_schedule_and_format():
+    assert schedule([5.0], 2) == 5.0
+    assert schedule([3, 3, 2, 2, 2], 2) == 7  # longest first: {3, 2, 2}, {3, 2}
+    assert schedule([], 3) == 0
+    with pytest.raises(ValueError, match="jobs"):
+        schedule([1.0], 0)
+    assert [format_seconds(s) for s in (None, 42, 95, 3725)] == ["?", "42 s", "1 min 35 s", "1 h 02 min"]
+
+
+def _main(*argv):
+    out = io.StringIO()
+    args = cli.build_parser().parse_args(list(argv))
+    return cli.COMMANDS[args.command][1](args, out=out), out.getvalue()
+
+
+def test_dry_run_lists_every_run_of_every_experiment_and_runs_nothing(tmp_path):
+    code, text = _main("experiment", "all", "--profile", "quick", "--dry-run", "--jobs", "2",
+                       "--results", str(tmp_path / "r"))
+    n = sum(len(plan_runs(name, "quick")) for name in experiment_names())
+    assert code == 0 and f"{n} runs, 0 finished, {n} to do" in text
+    assert "with --jobs 2" in text and not (tmp_path / "r").exists()
+    code, text = _main("experiment", "data-efficiency", "--profile", "quick", "--dry-run", "--task", "masspoint-goal",
+                       "--results", str(tmp_path / "r"))
+    assert code == 0 and "reacher" not in text and "data-efficiency" in text
+
+
+def test_experiment_all_runs_every_experiment_in_one_sweep(tmp_path):
+    code, text = _main("experiment", "all", "--profile", "quick", "--task", "masspoint-goal", "--method", "bc",
+                       "--seeds", "0", "--quiet", "--results", str(tmp_path))
+    assert code == 0
+    with_bc = [n for n in experiment_names() if plan_runs(n, "quick", tasks=None) and "bc" in
+               {r.method for r in plan_runs(n, "quick")}]
+    assert sorted(p.parent.name for p in tmp_path.glob("*/*.json")) == sorted(with_bc)
+    for name in with_bc:
+        assert f"{name}:" in text
+    assert cli.main(["experiment", "all", "--profile", "quick", "--method", "no-such-method", "--dry-run"]) == 2
