@@ -274,7 +274,8 @@ def _holdout_sample(held, n_demos: int, n_goals: int, limit: int, rng):
 
 @phase("Dist_phi fit")
 def fit_distance(demo_codes, demo_embeddings, goals, goal_embeddings, bounds, *,
-                 config: DistanceConfig | None = None, seed: int = 0, progress: bool = False) -> DistanceFunction:
+                 config: DistanceConfig | None = None, seed: int = 0, progress: bool = False,
+                 init: DistanceFunction | None = None) -> DistanceFunction:
     """Train ``Dist_phi`` by Algorithm 1 and return it.
 
     ``demo_codes`` ``(n_demos, code_dim)``: the code of the instruction each
@@ -283,6 +284,11 @@ def fit_distance(demo_codes, demo_embeddings, goals, goal_embeddings, bounds, *,
     ``(n_goals, h)``: ``f(tau_g)`` of the same entries. ``bounds``: the goal
     bounds ``(low, high)``. Every pair (demonstration, buffer entry) is a
     training example with target ``||f(tau_c) - f(tau_g)||`` (Eq. 2).
+
+    ``init`` (ours, optional): a ``Dist_phi`` of the same sizes whose weights
+    start the training (a warm start, e.g. from the fit on a smaller budget
+    of the same buffer); training, early stopping and the held-out split are
+    as without it.
     """
     config = config or DistanceConfig()
     demo_codes = _as_2d(demo_codes, "demo_codes")
@@ -314,6 +320,13 @@ def fit_distance(demo_codes, demo_embeddings, goals, goal_embeddings, bounds, *,
 
     torch.manual_seed(seed)
     net = DistanceNet(demo_codes.shape[1], goals.shape[1], config.hidden)
+    if init is not None:
+        if not isinstance(init, DistanceFunction):
+            raise TypeError(f"init must be a DistanceFunction or None, got {type(init).__name__}")
+        if (init.code_dim, init.goal_dim, init.config.hidden) != (demo_codes.shape[1], goals.shape[1], config.hidden):
+            raise ValueError(f"init has codes, goals and hidden units {(init.code_dim, init.goal_dim, init.config.hidden)}"
+                             f", this fit {(demo_codes.shape[1], goals.shape[1], config.hidden)}")
+        net.load_state_dict(init.net.state_dict())
     dist = DistanceFunction(net, (low, high), scale, config)
     C = torch.as_tensor(demo_codes, dtype=torch.float32)
     Hc = torch.as_tensor(demo_h, dtype=torch.float32)

@@ -65,7 +65,10 @@ class Encoder(Protocol):
 
     @classmethod
     def fit(cls, trajectories, bounds, *, config=None, seed: int = 0, progress: bool = False) -> "Encoder":
-        """An encoder for trajectories like ``trajectories`` (the buffer's), observations in ``bounds``."""
+        """An encoder for trajectories like ``trajectories`` (the buffer's), observations in ``bounds``.
+
+        An encoder whose ``fit`` also takes ``init=`` (an encoder of its own kind) can be warm-started:
+        :meth:`goalmap.follower.InstructionFollower.fit` passes ``init`` only to such encoders."""
 
     def encode(self, trajectories) -> np.ndarray:
         """``(n, latent_dim)`` float64 codes of ``trajectories``."""
@@ -319,12 +322,14 @@ class TrajectoryEncoder:
     @classmethod
     @phase("encoder fit")
     def fit(cls, trajectories, bounds, *, config: AutoencoderConfig | None = None, seed: int = 0,
-            progress: bool = False) -> "TrajectoryEncoder":
+            progress: bool = False, init: "TrajectoryEncoder | None" = None) -> "TrajectoryEncoder":
         """Train the autoencoder on ``trajectories`` (the buffer's) and return the encoder.
 
         ``bounds`` is the observation box ``(low, high)``. Mini-batch Adam on
         the mean squared reconstruction error of the padded trajectories,
-        with early stopping on a held-out split (ours).
+        with early stopping on a held-out split (ours). ``init`` (optional):
+        an encoder of the same architecture whose weights start the training
+        (a warm start, e.g. from the fit on a smaller budget of the same buffer).
         """
         config = config or AutoencoderConfig()
         tr = _check_trajectories(trajectories)
@@ -342,6 +347,13 @@ class TrajectoryEncoder:
         torch.manual_seed(seed)
         gen = torch.Generator().manual_seed(seed)
         model = Seq2SeqAutoencoder(tr.obs.shape[2], tr.obs.shape[1] - 1, config.latent_dim, config.hidden)
+        if init is not None:
+            if not isinstance(init, cls):
+                raise TypeError(f"init must be a {cls.__name__} or None, got {type(init).__name__}")
+            if (init.config.latent_dim, init.config.hidden, init.horizon) != (config.latent_dim, config.hidden,
+                                                                                tr.obs.shape[1] - 1):
+                raise ValueError("init must have the same latent size, hidden units and horizon as this fit")
+            model.load_state_dict(init.model.state_dict())
         enc = cls(model, (low, high), config)
         x_all = enc._to_net(tr.obs)
         l_all = _lengths(tr.lengths)

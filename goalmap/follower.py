@@ -32,6 +32,7 @@ unfinished save.
 from __future__ import annotations
 
 import copy
+import inspect
 import json
 import pickle
 import shutil
@@ -183,31 +184,57 @@ class InstructionFollower:
         return arr
 
     # -- training ----------------------------------------------------------------------
-    def fit(self, task, buffer: Buffer, demos, *, seed: int = 0) -> "InstructionFollower":
+    def fit(self, task, buffer: Buffer, demos, *, seed: int = 0,
+            warm_start: "InstructionFollower | None" = None) -> "InstructionFollower":
         """Fit the encoder on the buffer's trajectories and train ``Dist_phi`` (Algorithm 1); keep ``buffer``.
 
         ``demos`` are demonstrations of ``task``'s instructions (at least one
-        per instruction); only their observations are used. Returns ``self``.
+        per instruction); only their observations are used. ``warm_start``
+        (ours, optional): a follower of the same config fitted on a *prefix*
+        of ``buffer`` (a smaller budget of the same exploration, as in the
+        experiments' budget grids); its encoder's and ``Dist_phi``'s weights
+        start this fit's training. It has seen nothing this buffer does not
+        hold, so no data of a larger budget leaks into a smaller one; a
+        follower fitted on anything but a prefix is refused. Returns ``self``.
         """
         seed = check_seed(seed)
         buffer = self._check_buffer(task, buffer)
         demo_tr, idx = self._demo_trajectories(task, demos)
+        if warm_start is not None:
+            self._check_warm_start(warm_start, buffer)
         name = self.config.encoder_for(task)  # f_goal(tau) = o_T, f_traj, or the one the config names
-        self.encoder = get_encoder(name).fit(buffer.trajectories(), task.obs_bounds,
-                                             config=self.config.encoder_config(name), seed=seed,
-                                             progress=self.progress)
+        cls = get_encoder(name)
+        init = {}
+        if warm_start is not None and "init" in inspect.signature(cls.fit).parameters:
+            init = {"init": warm_start.encoder}
+        self.encoder = cls.fit(buffer.trajectories(), task.obs_bounds, config=self.config.encoder_config(name),
+                               seed=seed, progress=self.progress, **init)
         self.buffer = buffer
         self.space = GoalSpace.of(self.config.goal_space, task=task, buffer=buffer, encoder=self.encoder,
                                   points=self.config.goal_points)
-        self._fit_distance(task, demo_tr, idx, seed)
+        self._fit_distance(task, demo_tr, idx, seed, init=None if warm_start is None else warm_start.distance)
         return self
 
-    def _fit_distance(self, task, demo_tr, idx, seed):
+    def _check_warm_start(self, warm: "InstructionFollower", buffer: Buffer) -> None:
+        """Refuse a warm start that could carry data ``buffer`` does not hold, or another config."""
+        if not isinstance(warm, InstructionFollower) or not warm.fitted:
+            raise TypeError("warm_start must be a fitted InstructionFollower or None")
+        if warm.config != self.config:
+            raise ValueError("warm_start must have the same FollowerConfig as this follower")
+        n = len(warm.buffer)
+        if n > len(buffer) or not (np.array_equal(warm.buffer.params, buffer.params[:n])
+                                   and np.array_equal(warm.buffer.obs, buffer.obs[:n])):
+            raise ValueError("warm_start must be fitted on a prefix of this buffer (a smaller budget of the same "
+                             "exploration): anything else could leak data this fit has not seen")
+
+    def _fit_distance(self, task, demo_tr, idx, seed, init=None):
         codes = np.asarray(task.instructions, dtype=np.float64)
         demo_h = self.encoder.encode(demo_tr)  # f(tau_c)
         goal_h = self.encoder.encode(self.buffer.trajectories())  # f(tau_g)
+        if init is not None and (init.goal_dim != self.space.dim or init.code_dim != codes.shape[1]):
+            init = None  # another instruction set or goal space: nothing to start from
         self.distance = fit_distance(codes[idx], demo_h, self.space.goals, goal_h, self.space.bounds,
-                                     config=self.config.distance, seed=seed, progress=self.progress)
+                                     config=self.config.distance, seed=seed, progress=self.progress, init=init)
         self.info = {
             "task_name": task.name, "kind": task.kind, "encoder": self.encoder.name,
             "goal_space": self.space.name, "n_instructions": int(task.n_instructions),

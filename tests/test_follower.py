@@ -355,3 +355,39 @@ def test_follower_figures(mp, mp_traj):
     plots.draw_reconstructions(Figure().subplots(), ttask, sub, tfollower.encoder.reconstruct(sub))
     plots.draw_training_curves(Figure().subplots(), tfollower.encoder.loss_curve)
     plots.draw_score_bars(Figure().subplots(), task, {"cem": scores, "enumerate": scores})
+
+
+def _weights(f):
+    return [t.clone() for t in f.distance.net.state_dict().values()] + \
+        [t.clone() for t in f.encoder.model.state_dict().values()]
+
+
+def test_a_warm_start_sees_only_the_prefix_it_was_fitted_on():
+    """Warm-started fits along a budget grid depend only on each budget's prefix: the chain fitted on the
+    heads of a long exploration equals the chain fitted on a short exploration (no data leaks backwards)."""
+    task = goalmap.make_task("masspoint-traj")
+    demos = task.demonstrate(2, seed=0)
+    long, short = explore(task, 3_000, seed=0), explore(task, 2_000, seed=0)
+
+    def chain(buffer, budgets):
+        prev = None
+        for b in budgets:
+            prev = InstructionFollower(FAST).fit(task, buffer.head(b), demos, seed=0, warm_start=prev)
+        return prev
+
+    a, b = chain(long, (1_000, 2_000)), chain(short, (1_000, 2_000))
+    assert all(torch.equal(x, y) for x, y in zip(_weights(a), _weights(b)))
+    assert np.array_equal(a.evaluate(task), b.evaluate(task))
+    cold = InstructionFollower(FAST).fit(task, long.head(2_000), demos, seed=0)
+    assert not all(torch.equal(x, y) for x, y in zip(_weights(a), _weights(cold)))  # the start did change it
+    # a follower fitted on more than this buffer, or on another exploration, is refused
+    bigger = InstructionFollower(FAST).fit(task, long, demos, seed=0)
+    with pytest.raises(ValueError, match="prefix"):
+        InstructionFollower(FAST).fit(task, long.head(2_000), demos, seed=0, warm_start=bigger)
+    other = InstructionFollower(FAST).fit(task, explore(task, 1_000, seed=1), demos, seed=0)
+    with pytest.raises(ValueError, match="prefix"):
+        InstructionFollower(FAST).fit(task, long, demos, seed=0, warm_start=other)
+    with pytest.raises(ValueError, match="FollowerConfig"):
+        InstructionFollower().fit(task, long, demos, seed=0, warm_start=a)
+    with pytest.raises(TypeError, match="warm_start"):
+        InstructionFollower(FAST).fit(task, long, demos, seed=0, warm_start="previous")

@@ -140,3 +140,20 @@ def test_variant_table_means_intervals_and_the_oracle_once_per_buffer():
     assert rows["oracle"]["n"] == 3 and rows["oracle"]["score"][100_000] == pytest.approx(0.05)
     assert rows["ours-latent-focus"]["interval"][100_000] is None
     assert "0.210 [" in variant_markdown(recs)
+
+
+def test_pick_default_applies_the_rule_written_before_the_runs():
+    from goalmap.experiments.trajectory_goals import pick_default
+
+    def recs(method, at100, at200, spread=0.0):
+        return [_t1_record(t, method, s, (0.3, at100 + spread * (s - 1), at200), (0.1, 0.05, 0.04))
+                for t in ("masspoint-traj", "reacher-traj") for s in range(3)]
+
+    base = recs("ours", 0.10, 0.20, 0.01) + recs("ours-points", 0.080, 0.080) + recs("ours-latent-focus", 0.077, 0.07)
+    picked = pick_default(base)
+    assert picked["out"] == ["ours"]  # worse at 200k than at 100k by more than its interval
+    assert picked["tied"] == ["ours-points", "ours-latent-focus"] and picked["default"] == "ours-points"  # the cheaper
+    picked = pick_default(base + recs("ours-latent", 0.05, 0.05))
+    assert picked["default"] == "ours-latent" and picked["tied"] == ["ours-latent"]
+    with pytest.raises(ValueError, match="no variant"):
+        pick_default(recs("ours", 0.1, 0.3))

@@ -31,7 +31,7 @@ LAYERS = [
     ("experiments", {"goalmap.experiments", "goalmap.experiments.registry", "goalmap.experiments.runner",
                      "goalmap.experiments.summary", "goalmap.experiments.definitions",
                      "goalmap.experiments.results", "goalmap.experiments.trajectory_goals",
-                     "goalmap.experiments.cost"}),
+                     "goalmap.experiments.cost", "goalmap.experiments.cheap_follower"}),
     ("plots", {"goalmap.plots", "goalmap.plots."}),
     ("report, chapters and CLI", {"goalmap.experiments.report", "goalmap.experiments.chapter", "goalmap.cli",
                                   "goalmap", "goalmap.__main__"}),

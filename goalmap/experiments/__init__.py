@@ -10,6 +10,7 @@ in ``results/``.
 from pathlib import Path as _Path
 
 from goalmap.experiments import (
+    cheap_follower,  # noqa: F401  (registers C1, ours)
     definitions,  # noqa: F401  (registers the paper's four experiments)
     trajectory_goals,  # noqa: F401  (registers T1, ours)
 )

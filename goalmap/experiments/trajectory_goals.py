@@ -18,7 +18,10 @@ The rule that picks the new default, written before the runs: the lowest
 mean score over both trajectory tasks at 100k steps, averaged over the
 seeds; a variant whose score at 200k is worse than at 100k by more than the
 seeds' 95% interval is out; ties (within 0.005) go to the cheaper variant
-(enumeration before CEM, no focus before focus).
+(enumeration before CEM, no focus before focus). :func:`pick_default`
+applies it ("worse by more than the interval": the 200k mean exceeds the
+100k mean by more than the half-width of the 100k mean's 95% interval, on
+either task).
 """
 
 from __future__ import annotations
@@ -166,3 +169,37 @@ def variant_markdown(records: list, budgets=(10_000, 100_000, 200_000)) -> str:
             cells.append(f"{row['score'][b]:.3f}{span}, {row['successes'][b]:.1f} ok")
         body.append([f"`{row['task']}`", row["method"], row["n"], *cells])
     return markdown_table(head, body)
+
+
+#: Tie-breaking of :func:`pick_default`: cheaper first (no focus before focus, enumeration before CEM).
+CHEAPER_FIRST = ("ours-latent", "ours-points", "ours", "ours-latent-cem", "ours-latent-focus")
+TIE = 0.005
+"""Variants whose mean score is within this of the best are tied."""
+
+
+def pick_default(records: list, *, at: int = 100_000, later: int = 200_000) -> dict:
+    """The rule written before the runs (module docstring), applied to complete T1 ``records``.
+
+    Returns ``{"default", "scores" (variant -> mean over tasks at ``at``), "out" (variants out because
+    they get worse from ``at`` to ``later``), "tied" (variants within :data:`TIE` of the best)}``.
+    """
+    rows = [r for r in variant_table(records, (at, later)) if r["method"] != "oracle"]
+    tasks = sorted({r["task"] for r in rows})
+    scores, out = {}, []
+    for m in VARIANTS:
+        mine = [r for r in rows if r["method"] == m]
+        if len(mine) != len(tasks):
+            continue
+        scores[m] = float(np.mean([r["score"][at] for r in mine]))
+        for r in mine:
+            iv = r["interval"][at]
+            half = 0.0 if iv is None else (iv[1] - iv[0]) / 2
+            if r["score"][later] - r["score"][at] > half:
+                out.append(m)
+                break
+    left = {m: s for m, s in scores.items() if m not in out}
+    if not left:
+        raise ValueError("no variant is left to pick: every one gets worse with more steps")
+    best = min(left.values())
+    tied = [m for m in CHEAPER_FIRST if m in left and left[m] <= best + TIE]
+    return {"default": tied[0], "scores": scores, "out": out, "tied": tied}

@@ -1,0 +1,131 @@
+"""Experiment C1 (ours, beyond the paper): cheaper fits of the follower along a budget grid, same scores?
+
+Experiment E1 scores ours at every budget of its grid, fitting ``f_traj`` and
+``Dist_phi`` from scratch each time: most of a sweep's compute
+(``benchmarks/sweep_cost.py``). C1 runs E1's grid for ours with two cheaper
+fits, on every task, and is compared with E1's committed ``ours``:
+
+- ``ours-warm``: each budget's fit starts from the previous budget's weights
+  (:meth:`goalmap.follower.InstructionFollower.fit` with ``warm_start``); the
+  previous fit saw a prefix of the same buffer, so nothing of a larger budget
+  leaks into a smaller one (tested);
+- ``ours-warm-short``: the same, with ``Dist_phi`` trained in epochs of 50
+  mini-batches and stopped after 5 epochs without progress (from 100 and
+  15), and ``f_traj`` stopped after 4 (from 10).
+
+A cheaper fit replaces the default only if, at every budget and on every
+task, its mean score lies within E1's 95% interval of ``ours`` or below it
+(:func:`compare_with_e1`).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, replace
+
+import numpy as np
+
+from goalmap.experiments.registry import Experiment, register_experiment
+from goalmap.tasks import make_task
+
+#: The variants: method name -> (warm start, DistanceConfig fields, autoencoder fields).
+VARIANTS = {
+    "ours-warm": (True, {}, {}),
+    "ours-warm-short": (True, {"batches_per_epoch": 50, "patience": 5}, {"patience": 4}),
+}
+
+
+@dataclass(frozen=True)
+class CheapFollowerConfig:
+    """C1: E1's grid and demonstrations, for ours only."""
+
+    grid: tuple = (1_000, 2_000, 5_000, 10_000, 20_000, 50_000, 100_000)
+    """GEP budgets at which the follower is fitted and scored (E1's)."""
+    demos_per_instruction: int = 5
+    """Demonstrations per instruction (observations only)."""
+
+
+def follower_config(method: str, profile: str):
+    """The follower's settings of variant ``method`` on ``profile``."""
+    from goalmap.follower import FollowerConfig
+    from goalmap.profiles import get_profile
+
+    _, distance, autoencoder = VARIANTS[method]
+    base = FollowerConfig(encoders=get_profile(profile).encoders)
+    encoders = {**base.encoders, "gru-autoencoder": {**base.encoders.get("gru-autoencoder", {}), **autoencoder}}
+    return replace(base, distance=replace(base.distance, **distance), encoders=encoders)
+
+
+def variant_settings(task_name: str, method: str, profile: str) -> dict:
+    """Every setting of a C1 run (as :func:`goalmap.experiments.definitions.method_settings`), warm start included."""
+    from goalmap.exploration import GEPConfig
+
+    task = make_task(task_name)
+    out = {"task": task.identity(),
+           "demonstrator": {**asdict(task.demo_config), **task.environment.demonstrator_settings},
+           "follower": follower_config(method, profile).resolved(task),
+           "warm_start": VARIANTS[method][0],
+           "exploration": asdict(GEPConfig())}
+    return json.loads(json.dumps(out))
+
+
+def run_cheap_follower(task_name: str, method: str, seed: int, profile: str, cfg: CheapFollowerConfig) -> list:
+    """One variant on one task: E1's ours curve with the variant's fits."""
+    from goalmap.exploration import explore
+    from goalmap.follower import InstructionFollower
+
+    if method not in VARIANTS:
+        raise ValueError(f"method must be one of {tuple(VARIANTS)}, got {method!r}")
+    task = make_task(task_name)
+    demos = task.demonstrate(cfg.demos_per_instruction, seed)  # as E1: the same demos and buffer per seed
+    buffer = explore(task, max(cfg.grid), seed=seed)
+    config, warm = follower_config(method, profile), VARIANTS[method][0]
+    out, prev = [], None
+    for b in cfg.grid:
+        head = buffer.head(b)
+        f = InstructionFollower(config).fit(task, head, demos, seed=seed, warm_start=prev if warm else None)
+        scores = f.evaluate(task, seed=seed)
+        out.append({"steps": int(b), "steps_spent": int(head.steps), "score": float(scores.mean()),
+                    "success": float(task.success(scores).mean()), "scores": scores.tolist()})
+        prev = f
+    return out
+
+
+CHEAP_FOLLOWER = register_experiment(Experiment(
+    name="cheap-follower", label="C1", title="Cheaper follower fits along the budget grid", paper="ours",
+    x_label="GEP environment steps",
+    configs={"quick": CheapFollowerConfig(grid=(500, 1_000, 2_000), demos_per_instruction=3),
+             "full": CheapFollowerConfig()},
+    methods=tuple(VARIANTS), runner=run_cheap_follower, chapter="notebooks/06_data_efficiency",
+    settings=variant_settings, in_report=False,
+))
+
+
+def compare_with_e1(c1: list, e1: list) -> list[dict]:
+    """Per (task, C1 variant): each budget's mean score against E1 ``ours``'s mean and 95% interval.
+
+    Returns rows ``{"task", "method", "n", "within" (bool: at every budget, the variant's mean is at most
+    the upper end of E1's interval), "points": [{"steps", "mean", "e1_mean", "e1_low", "e1_high"}],
+    "wall_s" (mean wall time per run), "e1_wall_s"}``.
+    """
+    from goalmap.experiments.summary import mean_curve
+
+    rows = []
+    for task in sorted({r["task"] for r in c1}):
+        ref = [r for r in e1 if r["task"] == task and r["method"] == "ours"]
+        if not ref:
+            continue
+        rc = mean_curve(ref)
+        for method in VARIANTS:
+            mine = [r for r in c1 if r["task"] == task and r["method"] == method]
+            if not mine:
+                continue
+            c = mean_curve(mine)
+            points = [{"steps": int(x), "mean": float(m), "e1_mean": float(rc["mean"][i]),
+                       "e1_low": float(rc["low"][i]), "e1_high": float(rc["high"][i])}
+                      for i, (x, m) in enumerate(zip(c["x"], c["mean"]))]
+            rows.append({"task": task, "method": method, "n": len(mine),
+                         "within": all(p["mean"] <= p["e1_high"] for p in points), "points": points,
+                         "wall_s": float(np.mean([r["wall_time_s"] for r in mine])),
+                         "e1_wall_s": float(np.mean([r["wall_time_s"] for r in ref]))})
+    return rows
