@@ -109,3 +109,23 @@ def test_experiment_all_runs_every_experiment_in_one_sweep(tmp_path):
     for name in with_bc:
         assert f"{name}:" in text
     assert cli.main(["experiment", "all", "--profile", "quick", "--method", "no-such-method", "--dry-run"]) == 2
+
+
+def test_c1_is_compared_with_e1s_interval_at_every_budget():
+    from goalmap.experiments.cheap_follower import compare_with_e1, comparison_markdown, with_e1
+
+    def rec(exp, method, seed, scores, wall):
+        return {"experiment": exp, "task": "masspoint-goal", "method": method, "seed": seed, "wall_time_s": wall,
+                "curve": [{"steps": b, "score": s} for b, s in zip((1_000, 10_000), scores)]}
+
+    e1 = [rec("data-efficiency", "ours", s, (0.5 + 0.1 * s, 0.1 + 0.01 * s), 30.0) for s in range(3)]
+    e1 += [rec("data-efficiency", "ppo", 0, (9.0, 9.0), 1.0)]
+    c1 = [rec("cheap-follower", "ours-warm", s, (0.55, 0.11), 10.0) for s in range(3)]
+    c1 += [rec("cheap-follower", "ours-warm-short", s, (0.55, 0.2), 5.0) for s in range(3)]
+    rows = {r["method"]: r for r in compare_with_e1(c1, e1)}
+    assert rows["ours-warm"]["within"] and not rows["ours-warm-short"]["within"]  # 0.2 is above E1's interval
+    assert rows["ours-warm"]["points"][1]["e1_mean"] == pytest.approx(0.11)
+    assert rows["ours-warm-short"]["wall_s"] == 5.0 and rows["ours-warm-short"]["e1_wall_s"] == 30.0
+    assert "6.0x" in comparison_markdown(c1, e1)
+    both = with_e1(c1, e1)
+    assert {r["experiment"] for r in both} == {"cheap-follower"} and len(both) == len(c1) + 3  # E1's ours only

@@ -129,3 +129,24 @@ def compare_with_e1(c1: list, e1: list) -> list[dict]:
                          "wall_s": float(np.mean([r["wall_time_s"] for r in mine])),
                          "e1_wall_s": float(np.mean([r["wall_time_s"] for r in ref]))})
     return rows
+
+
+def with_e1(c1: list, e1: list) -> list:
+    """C1 ``records`` together with E1's ``ours`` on the same tasks, filed under C1 (for one figure)."""
+    tasks = {r["task"] for r in c1}
+    return list(c1) + [{**r, "experiment": "cheap-follower"} for r in e1
+                       if r["method"] == "ours" and r["task"] in tasks]
+
+
+def comparison_markdown(c1: list, e1: list) -> str:
+    """:func:`compare_with_e1` as Markdown: wall time against E1's and whether every budget is within."""
+    from goalmap.tables import markdown_table
+
+    rows = []
+    for r in compare_with_e1(c1, e1):
+        worst = max(r["points"], key=lambda p: p["mean"] - p["e1_high"])
+        rows.append([f"`{r['task']}`", r["method"], r["n"], f"{r['wall_s']:.0f} s", f"{r['e1_wall_s']:.0f} s",
+                     f"{r['e1_wall_s'] / r['wall_s']:.1f}x", "yes" if r["within"] else "no",
+                     f"{worst['mean']:.3f} vs {worst['e1_high']:.3f} at {worst['steps']:,}"])
+    return markdown_table(["task", "variant", "seeds", "wall / run", "E1 ours / run", "faster",
+                           "within E1's interval", "worst budget (mean vs E1's upper end)"], rows)

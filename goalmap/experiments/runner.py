@@ -209,6 +209,8 @@ def run_sweep(runs: list[Run], fn: Callable[[Run], list], *, results_dir="result
     results_dir = Path(results_dir)
     pending = [r for r in runs if not finished(r, results_dir)]
     jobs = jobs or os.cpu_count() or 1
+    if weights and not any(w is not None for w in weights.values()):
+        weights = None  # nothing measured: count runs
     if weights:
         known = [w for w in weights.values() if w is not None]
         fill = float(np.mean(known)) if known else 1.0

@@ -18,12 +18,15 @@ METHOD_COLORS = {
 VARIANT_COLORS = {"ours-sigma0.01": "#9ecae1", "ours-sigma0.1": "#1f77b4", "ours-sigma0.5": "#08306b",
                   # the goal spaces of experiment T1 (goalmap.experiments.trajectory_goals)
                   "ours-latent": "#17becf", "ours-latent-cem": "#9467bd", "ours-points": "#8c564b",
-                  "ours-latent-focus": "#e377c2"}
+                  "ours-latent-focus": "#e377c2",
+                  # the cheaper fits of experiment C1 (goalmap.experiments.cheap_follower)
+                  "ours-warm": "#bcbd22", "ours-warm-short": "#ff9896"}
 
 #: One label per method, the same in every figure and table of the book.
 METHOD_LABELS = {"ours": "ours", "ppo": "PPO", "bc": "BC", "random": "random",
                  "ours-latent": "ours, latent h", "ours-latent-cem": "ours, latent h, CEM",
-                 "ours-points": "ours, 8 points", "ours-latent-focus": "ours, latent h, focused GEP"}
+                 "ours-points": "ours, 8 points", "ours-latent-focus": "ours, latent h, focused GEP",
+                 "ours-warm": "ours, warm starts", "ours-warm-short": "ours, warm starts, shorter fits"}
 
 
 def method_color(method: str):
