@@ -129,3 +129,21 @@ def test_c1_is_compared_with_e1s_interval_at_every_budget():
     assert "6.0x" in comparison_markdown(c1, e1)
     both = with_e1(c1, e1)
     assert {r["experiment"] for r in both} == {"cheap-follower"} and len(both) == len(c1) + 3  # E1's ours only
+
+
+def test_c2_runs_ppo_with_several_envs_and_the_same_steps_per_update():
+    from goalmap.baselines.ppo import PPOConfig
+    from goalmap.experiments import execute
+    from goalmap.experiments.cheap_ppo import ppo_config
+    from goalmap.tasks import make_task
+
+    for name in ("masspoint-goal", "reacher-traj"):
+        task = make_task(name)
+        base, cfg = PPOConfig.for_task(task), ppo_config(task, "ppo-8envs")
+        assert cfg.n_envs == 8 * base.n_envs and cfg.n_steps * cfg.n_envs == base.n_steps * base.n_envs
+        assert {k: v for k, v in cfg.to_dict().items() if k not in ("n_envs", "n_steps")} == \
+            {k: v for k, v in base.to_dict().items() if k not in ("n_envs", "n_steps")}
+    (run,) = plan_runs("cheap-ppo", "quick", tasks=["masspoint-goal"], seeds=[0])
+    assert run.settings["ppo"]["n_envs"] == 8
+    curve = execute(run)
+    assert [p["steps"] for p in curve] == [500, 1_000, 2_000] and all(p["score"] >= 0 for p in curve)

@@ -11,6 +11,7 @@ from pathlib import Path as _Path
 
 from goalmap.experiments import (
     cheap_follower,  # noqa: F401  (registers C1, ours)
+    cheap_ppo,  # noqa: F401  (registers C2, ours)
     definitions,  # noqa: F401  (registers the paper's four experiments)
     trajectory_goals,  # noqa: F401  (registers T1, ours)
 )

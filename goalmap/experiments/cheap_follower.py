@@ -102,7 +102,8 @@ CHEAP_FOLLOWER = register_experiment(Experiment(
 
 
 def compare_with_e1(c1: list, e1: list) -> list[dict]:
-    """Per (task, C1 variant): each budget's mean score against E1 ``ours``'s mean and 95% interval.
+    """Per (task, variant): each budget's mean score against E1's mean and 95% interval of the method it
+    varies (``ours`` for ``ours-warm``, ``ppo`` for ``ppo-8envs``: the name's first part).
 
     Returns rows ``{"task", "method", "n", "within" (bool: at every budget, the variant's mean is at most
     the upper end of E1's interval), "points": [{"steps", "mean", "e1_mean", "e1_low", "e1_high"}],
@@ -112,14 +113,12 @@ def compare_with_e1(c1: list, e1: list) -> list[dict]:
 
     rows = []
     for task in sorted({r["task"] for r in c1}):
-        ref = [r for r in e1 if r["task"] == task and r["method"] == "ours"]
-        if not ref:
-            continue
-        rc = mean_curve(ref)
-        for method in VARIANTS:
+        for method in dict.fromkeys(r["method"] for r in c1 if r["task"] == task):
+            ref = [r for r in e1 if r["task"] == task and r["method"] == method.split("-")[0]]
             mine = [r for r in c1 if r["task"] == task and r["method"] == method]
-            if not mine:
+            if not ref:
                 continue
+            rc = mean_curve(ref)
             c = mean_curve(mine)
             points = [{"steps": int(x), "mean": float(m), "e1_mean": float(rc["mean"][i]),
                        "e1_low": float(rc["low"][i]), "e1_high": float(rc["high"][i])}
@@ -132,10 +131,11 @@ def compare_with_e1(c1: list, e1: list) -> list[dict]:
 
 
 def with_e1(c1: list, e1: list) -> list:
-    """C1 ``records`` together with E1's ``ours`` on the same tasks, filed under C1 (for one figure)."""
-    tasks = {r["task"] for r in c1}
-    return list(c1) + [{**r, "experiment": "cheap-follower"} for r in e1
-                       if r["method"] == "ours" and r["task"] in tasks]
+    """``records`` of C1 (or C2) with E1's runs of the method they vary on the same tasks, filed under
+    theirs (for one figure)."""
+    tasks, exp = {r["task"] for r in c1}, c1[0]["experiment"] if c1 else "cheap-follower"
+    base = {r["method"].split("-")[0] for r in c1}
+    return list(c1) + [{**r, "experiment": exp} for r in e1 if r["method"] in base and r["task"] in tasks]
 
 
 def comparison_markdown(c1: list, e1: list) -> str:

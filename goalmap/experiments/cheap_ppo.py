@@ -1,0 +1,68 @@
+"""Experiment C2 (ours, beyond the paper): PPO stepping several environments at once, same curves?
+
+E1's PPO steps one Gymnasium environment at a time, and every step pays a
+policy forward pass of its own: about a third of a full sweep's compute.
+C2 runs E1's PPO with ``n_envs`` environments side by side (Stable-Baselines3's
+``DummyVecEnv``: one batched forward pass for all of them per step), keeping
+the environment steps per update (``n_steps * n_envs``) and every other
+hyperparameter; it is compared with E1's committed ``ppo``
+(:func:`goalmap.experiments.cheap_follower.compare_with_e1`, the same rule as C1).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, replace
+
+from goalmap.experiments.registry import Experiment, register_experiment
+from goalmap.tasks import make_task
+
+#: The variants: method name -> environments side by side.
+VARIANTS = {"ppo-8envs": 8}
+
+
+@dataclass(frozen=True)
+class CheapPPOConfig:
+    """C2: E1's grid, for PPO only."""
+
+    grid: tuple = (1_000, 2_000, 5_000, 10_000, 20_000, 50_000, 100_000)
+    """Training steps at which PPO is scored (E1's)."""
+
+
+def ppo_config(task, method: str):
+    """PPO's settings of variant ``method`` on ``task``: the arena's, with the steps per update kept."""
+    from goalmap.baselines.ppo import PPOConfig
+
+    base, n = PPOConfig.for_task(task), VARIANTS[method]
+    if base.n_steps % n:
+        raise ValueError(f"{n} environments do not divide the {base.n_steps} steps of an update")
+    return replace(base, n_envs=n * base.n_envs, n_steps=base.n_steps // n)
+
+
+def variant_settings(task_name: str, method: str, profile: str) -> dict:
+    """Every setting of a C2 run (as :func:`goalmap.experiments.definitions.method_settings`)."""
+    task = make_task(task_name)
+    return json.loads(json.dumps({"task": task.identity(), "ppo": ppo_config(task, method).to_dict()}))
+
+
+def run_cheap_ppo(task_name: str, method: str, seed: int, profile: str, cfg: CheapPPOConfig) -> list:
+    """One variant on one task: E1's PPO curve with ``n_envs`` environments side by side."""
+    from goalmap.baselines import ppo
+    from goalmap.experiments.definitions import _point
+
+    if method not in VARIANTS:
+        raise ValueError(f"method must be one of {tuple(VARIANTS)}, got {method!r}")
+    task = make_task(task_name)
+    model = ppo.train(task, max(cfg.grid), seed=seed, eval_at=list(cfg.grid), config=ppo_config(task, method))
+    return [_point(p["steps"], p["scores"], task) for p in model.curve]  # as E1's PPO curve
+
+
+CHEAP_PPO = register_experiment(Experiment(
+    name="cheap-ppo", label="C2", title="PPO with several environments side by side", paper="ours",
+    x_label="PPO training steps",
+    configs={"quick": CheapPPOConfig(grid=(500, 1_000, 2_000)), "full": CheapPPOConfig()},
+    methods=tuple(VARIANTS), runner=run_cheap_ppo, chapter="notebooks/06_data_efficiency",
+    settings=variant_settings, in_report=False,
+))
+
+__all__ = ["CHEAP_PPO", "VARIANTS", "CheapPPOConfig", "ppo_config", "run_cheap_ppo", "variant_settings"]
