@@ -9,10 +9,18 @@ evaluation, the oracle, PPO training, BC's fit, and the rest). Phases are
 exclusive: rollouts inside exploration count as rollouts, not as
 exploration. Nothing is written: the runs' curves are dropped.
 
-Baseline: with ``--baseline-from DIR`` each row also shows the run's time
-against the median ``wall_time_s`` of the same (experiment, task, method,
-profile) in ``DIR`` (e.g. the committed ``results``), as a ratio; times on a
-shared machine drift, so compare ratios of runs made in one sitting.
+Baselines: a run of the cheaper variants of experiments C1 and C2
+(``ours-warm``, ``ppo-8envs``, ...) is set against the run of experiment E1
+(``data-efficiency``) of the method it varies, measured in the same process
+("faster than E1 here": E1's time over the variant's); include
+``data-efficiency`` in ``--experiment`` for it. With ``--baseline-from DIR``
+each row also shows the run's time over the median ``wall_time_s`` of the
+same (experiment, task, method, profile) in ``DIR`` (e.g. the committed
+``results``); times on a shared machine drift, so trust the ratios measured
+in one process.
+
+    python benchmarks/sweep_cost.py --profile full --seed 0 --task masspoint-goal \
+        --experiment data-efficiency cheap-follower cheap-ppo
 
     python benchmarks/sweep_cost.py [--profile quick] [--experiment NAME ...] [--task T ...]
                                     [--method M ...] [--seed 0] [--baseline-from results]
@@ -68,9 +76,15 @@ def main(argv=None) -> None:
             rows.append([name, run.task, run.method, format_seconds(wall),
                          "" if base is None else f"{wall / base:.2f}"]
                         + [f"{100 * phases.get(k, 0.0) / wall:.0f}%" if phases.get(k) else "" for k in
-                           (*PHASES, "other")])
+                           (*PHASES, "other")] + [wall])
             print(f"{name} {run.task} {run.method}: {wall:.1f} s", flush=True)
-    head = ["experiment", "task", "method", "wall", "/ baseline", *PHASES, "other"]
+    # a variant of C1/C2 against the E1 run of the method it varies, measured here in this process
+    walls = {(r[0], r[1], r[2]): r[-1] for r in rows}
+    for r in rows:
+        ref = walls.get(("data-efficiency", r[1], r[2].split("-")[0])) if r[0] != "data-efficiency" else None
+        r.insert(5, "" if ref is None else f"{ref / r[-1]:.2f}x")
+    rows = [r[:-1] for r in rows]
+    head = ["experiment", "task", "method", "wall", "/ baseline", "faster than E1 here", *PHASES, "other"]
     keep = [i for i in range(len(head)) if i < 4 or any(row[i] for row in rows)]  # drop empty columns
     print()
     print(text_table([head[i] for i in keep], [[row[i] for i in keep] for row in rows]))

@@ -148,5 +148,5 @@ def comparison_markdown(c1: list, e1: list) -> str:
         rows.append([f"`{r['task']}`", r["method"], r["n"], f"{r['wall_s']:.0f} s", f"{r['e1_wall_s']:.0f} s",
                      f"{r['e1_wall_s'] / r['wall_s']:.1f}x", "yes" if r["within"] else "no",
                      f"{worst['mean']:.3f} vs {worst['e1_high']:.3f} at {worst['steps']:,}"])
-    return markdown_table(["task", "variant", "seeds", "wall / run", "E1 ours / run", "faster",
+    return markdown_table(["task", "variant", "seeds", "wall / run", "E1 / run", "faster",
                            "within E1's interval", "worst budget (mean vs E1's upper end)"], rows)
