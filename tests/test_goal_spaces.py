@@ -139,7 +139,7 @@ def test_variant_table_means_intervals_and_the_oracle_once_per_buffer():
     # the oracle of the uniform GEP's buffers: one per seed, not one per variant; the focused buffer's is apart
     assert rows["oracle"]["n"] == 3 and rows["oracle"]["score"][100_000] == pytest.approx(0.05)
     assert rows["ours-latent-focus"]["interval"][100_000] is None
-    assert "0.210 [" in variant_markdown(recs)
+    assert f"0.210 ± {half:.3f}, 0.0 ok" in variant_markdown(recs)
 
 
 def test_pick_default_applies_the_rule_written_before_the_runs():

@@ -155,7 +155,8 @@ def variant_table(records: list, budgets=(10_000, 100_000, 200_000)) -> list[dic
 
 
 def variant_markdown(records: list, budgets=(10_000, 100_000, 200_000)) -> str:
-    """:func:`variant_table` as a Markdown table (score, 95% interval, successes of all instructions)."""
+    """:func:`variant_table` as a Markdown table: mean score ± the half-width of its 95% interval, and the
+    mean number of successful instructions."""
     from goalmap.tables import markdown_table
 
     rows = variant_table(records, budgets)
@@ -165,7 +166,7 @@ def variant_markdown(records: list, budgets=(10_000, 100_000, 200_000)) -> str:
         cells = []
         for b in budgets:
             iv = row["interval"][b]
-            span = "" if iv is None else f" [{iv[0]:.3f}, {iv[1]:.3f}]"
+            span = "" if iv is None else f" ± {(iv[1] - iv[0]) / 2:.3f}"
             cells.append(f"{row['score'][b]:.3f}{span}, {row['successes'][b]:.1f} ok")
         body.append([f"`{row['task']}`", row["method"], row["n"], *cells])
     return markdown_table(head, body)
