@@ -71,24 +71,16 @@ def variant_settings(task_name: str, method: str, profile: str) -> dict:
 
 def run_cheap_follower(task_name: str, method: str, seed: int, profile: str, cfg: CheapFollowerConfig) -> list:
     """One variant on one task: E1's ours curve with the variant's fits."""
+    from goalmap.experiments.definitions import _follower_curve
     from goalmap.exploration import explore
-    from goalmap.follower import InstructionFollower
 
     if method not in VARIANTS:
         raise ValueError(f"method must be one of {tuple(VARIANTS)}, got {method!r}")
     task = make_task(task_name)
     demos = task.demonstrate(cfg.demos_per_instruction, seed)  # as E1: the same demos and buffer per seed
     buffer = explore(task, max(cfg.grid), seed=seed)
-    config, warm = follower_config(method, profile), VARIANTS[method][0]
-    out, prev = [], None
-    for b in cfg.grid:
-        head = buffer.head(b)
-        f = InstructionFollower(config).fit(task, head, demos, seed=seed, warm_start=prev if warm else None)
-        scores = f.evaluate(task, seed=seed)
-        out.append({"steps": int(b), "steps_spent": int(head.steps), "score": float(scores.mean()),
-                    "success": float(task.success(scores).mean()), "scores": scores.tolist()})
-        prev = f
-    return out
+    return _follower_curve(task, buffer, demos, cfg.grid, seed, profile, config=follower_config(method, profile),
+                           warm=VARIANTS[method][0])
 
 
 CHEAP_FOLLOWER = register_experiment(Experiment(

@@ -100,15 +100,24 @@ def follower(profile: str):
     return InstructionFollower(FollowerConfig(encoders=get_profile(profile).encoders))
 
 
-def _follower_curve(task, buffer, demos, grid, seed, profile):
-    """Ours at every budget ``b`` of ``grid``: fit on the buffer's first ``b`` steps and follow (``steps = b``)."""
-    out = []
+def _follower_curve(task, buffer, demos, grid, seed, profile, *, config=None, warm: bool = False, extra=None):
+    """Ours at every budget ``b`` of ``grid``: fit on the buffer's first ``b`` steps and follow (``steps = b``).
+
+    ``config``: the follower's settings (default: the profile's); ``warm``: each fit starts from the
+    previous budget's (experiment C1); ``extra(head)``: more fields for each point (T1's oracle).
+    """
+    from goalmap.follower import InstructionFollower
+
+    out, prev = [], None
     for b in grid:
         head = buffer.head(b)
-        f = follower(profile).fit(task, head, demos, seed=seed)
+        f = (follower(profile) if config is None else InstructionFollower(config)).fit(
+            task, head, demos, seed=seed, warm_start=prev if warm else None)
         scores = f.evaluate(task, seed=seed)
         out.append({"steps": int(b), "steps_spent": int(head.steps), "score": float(scores.mean()),
-                    "success": float(task.success(scores).mean()), "scores": scores.tolist()})
+                    "success": float(task.success(scores).mean()), "scores": scores.tolist(),
+                    **(extra(head) if extra else {})})
+        prev = f
     return out
 
 

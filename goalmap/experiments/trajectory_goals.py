@@ -77,8 +77,8 @@ def variant_settings(task_name: str, method: str, profile: str) -> dict:
 def run_trajectory_goals(task_name: str, method: str, seed: int, profile: str, cfg: TrajectoryGoalsConfig) -> list:
     """One variant on one trajectory task: fit and follow at every budget, with the oracle beside."""
     from goalmap.analysis import buffer_scores
+    from goalmap.experiments.definitions import _follower_curve
     from goalmap.exploration import GEPConfig, explore
-    from goalmap.follower import InstructionFollower
 
     if method not in VARIANTS:
         raise ValueError(f"method must be one of {tuple(VARIANTS)}, got {method!r}")
@@ -87,17 +87,13 @@ def run_trajectory_goals(task_name: str, method: str, seed: int, profile: str, c
     focus = VARIANTS[method][1]
     buffer = explore(task, max(cfg.grid), seed=seed, config=GEPConfig(focus_fraction=focus),
                      focus_goals=task.goals(demos) if focus else None)
-    config = _follower_config(method, profile)
-    out = []
-    for b in cfg.grid:
-        head = buffer.head(b)
-        scores = InstructionFollower(config).fit(task, head, demos, seed=seed).evaluate(task, seed=seed)
-        oracle = buffer_scores(task, head).min(axis=1)  # the best entry of this buffer, by the metric
-        out.append({"steps": int(b), "steps_spent": int(head.steps), "score": float(scores.mean()),
-                    "success": float(task.success(scores).mean()), "scores": scores.tolist(),
-                    "oracle": float(oracle.mean()), "oracle_success": float(task.success(oracle).mean()),
-                    "oracle_scores": oracle.tolist()})
-    return out
+    def oracle(head):  # the best entry of this buffer, by the metric
+        best = buffer_scores(task, head).min(axis=1)
+        return {"oracle": float(best.mean()), "oracle_success": float(task.success(best).mean()),
+                "oracle_scores": best.tolist()}
+
+    return _follower_curve(task, buffer, demos, cfg.grid, seed, profile, config=_follower_config(method, profile),
+                           extra=oracle)
 
 
 TRAJECTORY_GOALS = register_experiment(Experiment(
