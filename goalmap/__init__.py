@@ -11,7 +11,10 @@ encoders (:func:`goalmap.encoders.register_encoder`) and experiments
 (:func:`goalmap.experiments.register_experiment`).
 """
 
-from goalmap import envs  # noqa: F401  (registers the environments and their Gymnasium ids)
+from goalmap import (
+    envs,  # noqa: F401  (registers the environments and their Gymnasium ids)
+    keypoints,  # noqa: F401  (registers the "key-points" encoder)
+)
 from goalmap.buffer import Buffer
 from goalmap.encoders import register_encoder
 from goalmap.envs import Environment, register_environment

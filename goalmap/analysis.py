@@ -13,6 +13,7 @@ import numpy as np
 
 from goalmap.buffer import Buffer
 from goalmap.goal_spaces import point_features
+from goalmap.keypoints import keypoint_distances
 from goalmap.timing import phase
 
 SHAPE_POINTS = 16
@@ -37,6 +38,10 @@ def embedding_distances(follower, task, demos) -> np.ndarray:
     regresses, per instruction (the L1 loss of Eq. 3 fits the median).
     """
     demo_tr, idx = follower._demo_trajectories(task, demos)
+    pair = getattr(follower.encoder, "pair_distances", None)  # an encoder with its own comparison
+    if pair is not None:
+        d = pair(demo_tr, follower.buffer.trajectories())
+        return np.stack([np.median(d[idx == k], axis=0) for k in range(task.n_instructions)])
     hd = follower.encoder.encode(demo_tr)
     hb = follower.encoder.encode(follower.buffer.trajectories())
     out = np.empty((task.n_instructions, len(hb)))
@@ -57,6 +62,9 @@ def reference_picks(follower, task, demos) -> dict:
     - ``"nearest in shape"`` (trajectory tasks): the entry whose :data:`SHAPE_POINTS` points,
       equally spaced in time, are nearest (Euclidean) the mean of the demonstrations' points: the
       trajectory most like the demonstrations, whatever its score;
+    - ``"key points"`` (trajectory tasks): the entry of least median key-point distance to the
+      instruction's demonstrations (:func:`goalmap.keypoints.keypoint_distances`: pass near the
+      demonstration's via point, then end near its end), no ``Dist_phi``;
     - ``"best in the buffer"``: the entry of least metric (an oracle).
     """
     n, buffer = task.n_instructions, follower.buffer
@@ -68,8 +76,15 @@ def reference_picks(follower, task, demos) -> dict:
     if not np.isnan(way).any():
         picks["nearest to (w, t)"] = buffer.nearest(np.concatenate([way, tgt], axis=1))[1][:, 0]
         picks["nearest in shape"] = nearest_in_shape(task, buffer, demos)
+        picks["key points"] = _median_argmin(keypoint_distances(demos, buffer.trajectories()),
+                                             np.asarray(demos.instruction_indices), n)
     picks["best in the buffer"] = buffer_scores(task, buffer).argmin(axis=1)
     return picks
+
+
+def _median_argmin(d: np.ndarray, idx: np.ndarray, n: int) -> np.ndarray:
+    """Per instruction, the column of ``d`` (demos x entries) of least median over its demonstrations' rows."""
+    return np.array([np.median(d[idx == k], axis=0).argmin() for k in range(n)], dtype=np.int64)
 
 
 def reference_scores(follower, task, demos) -> dict:

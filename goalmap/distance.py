@@ -275,7 +275,7 @@ def _holdout_sample(held, n_demos: int, n_goals: int, limit: int, rng):
 @phase("Dist_phi fit")
 def fit_distance(demo_codes, demo_embeddings, goals, goal_embeddings, bounds, *,
                  config: DistanceConfig | None = None, seed: int = 0, progress: bool = False,
-                 init: DistanceFunction | None = None) -> DistanceFunction:
+                 init: DistanceFunction | None = None, targets=None) -> DistanceFunction:
     """Train ``Dist_phi`` by Algorithm 1 and return it.
 
     ``demo_codes`` ``(n_demos, code_dim)``: the code of the instruction each
@@ -289,6 +289,11 @@ def fit_distance(demo_codes, demo_embeddings, goals, goal_embeddings, bounds, *,
     start the training (a warm start, e.g. from the fit on a smaller budget
     of the same buffer); training, early stopping and the held-out split are
     as without it.
+
+    ``targets`` (optional): ``(n_demos, n_goals)``, the trajectory distance to
+    regress for every pair, for an encoder that compares trajectories its own
+    way (:meth:`goalmap.keypoints.KeyPointEncoder.pair_distances`); ``None``
+    regresses Eq. (2) on the embeddings.
     """
     config = config or DistanceConfig()
     demo_codes = _as_2d(demo_codes, "demo_codes")
@@ -304,6 +309,11 @@ def fit_distance(demo_codes, demo_embeddings, goals, goal_embeddings, bounds, *,
         raise ValueError("need at least one demonstration to train Dist_phi")
     if len(goals) < 2:
         raise ValueError(f"need at least 2 buffer entries to train Dist_phi (one held out), got {len(goals)}")
+    if targets is not None:
+        targets = np.asarray(targets, dtype=np.float64)
+        if targets.shape != (len(demo_h), len(goals)) or not np.all(np.isfinite(targets)):
+            raise ValueError(f"targets must be a finite ({len(demo_h)}, {len(goals)}) array (demos x buffer entries), "
+                             f"got shape {targets.shape}")
     low, high = as_bounds(bounds)
     if low.shape != (goals.shape[1],) or high.shape != low.shape or not np.all(high > low):
         raise ValueError(f"bounds must be two arrays of shape ({goals.shape[1]},) with high > low")
@@ -316,7 +326,10 @@ def fit_distance(demo_codes, demo_embeddings, goals, goal_embeddings, bounds, *,
                          f"for holdout={config.holdout}")
     # the output scale (ours): the mean of Eq. (2) over a seeded sample of pairs
     si, sj = rng.integers(len(demo_h), size=20_000), rng.integers(len(goals), size=20_000)
-    scale = float(np.linalg.norm(demo_h[si] - goal_h[sj], axis=-1).mean()) or 1.0
+    if targets is None:
+        scale = float(np.linalg.norm(demo_h[si] - goal_h[sj], axis=-1).mean()) or 1.0
+    else:
+        scale = float(targets[si, sj].mean()) or 1.0
 
     torch.manual_seed(seed)
     net = DistanceNet(demo_codes.shape[1], goals.shape[1], config.hidden)
@@ -333,7 +346,12 @@ def fit_distance(demo_codes, demo_embeddings, goals, goal_embeddings, bounds, *,
     G = torch.as_tensor(dist.normalise_goals(goals), dtype=torch.float32)
     Hg = torch.as_tensor(goal_h, dtype=torch.float32)
     hi_t, hj_t = torch.as_tensor(hi), torch.as_tensor(hj)
-    d_hold = torch.linalg.vector_norm(Hc[hi_t] - Hg[hj_t], dim=1) / scale
+    D = None if targets is None else torch.as_tensor(targets / scale, dtype=torch.float32)
+
+    def target(i, j):  # what Dist_phi regresses for the pairs (i, j): Eq. (2), or the encoder's own distance
+        return torch.linalg.vector_norm(Hc[i] - Hg[j], dim=1) / scale if D is None else D[i, j]
+
+    d_hold = target(hi_t, hj_t)
 
     opt = torch.optim.Adam(net.parameters(), lr=config.lr)
     best, best_state, since = np.inf, copy.deepcopy(net.state_dict()), 0
@@ -349,7 +367,7 @@ def fit_distance(demo_codes, demo_embeddings, goals, goal_embeddings, bounds, *,
                 j = rng.integers(len(goals), size=config.batch_size)
                 keep = ~held(i, j)
                 i, j = torch.as_tensor(i[keep]), torch.as_tensor(j[keep])
-                d = torch.linalg.vector_norm(Hc[i] - Hg[j], dim=1) / scale  # Eq. (2)
+                d = target(i, j)  # Eq. (2)
                 loss = torch.mean(torch.abs(net(C[i], G[j]) - d))  # Eq. (3), line 4
                 opt.zero_grad()
                 loss.backward()
@@ -372,115 +390,3 @@ def fit_distance(demo_codes, demo_embeddings, goals, goal_embeddings, bounds, *,
     dist.curve = curve
     dist._weights = None
     return dist
-
-
-class GoalIndex:
-    """Exact ``argmin_i Dist_phi(c, g_i)`` over a fixed set of goals, by branch and bound (ours).
-
-    The enumeration of the paper's GSP scores every buffer goal; with a
-    100,000-entry buffer that is 100,000 network evaluations per
-    instruction. This index gives the same answer while scoring a few
-    hundred: the goals are split into boxes (a k-d partition of
-    ``leaf_size`` goals each), and for a code ``c`` interval arithmetic
-    through the one hidden layer bounds ``Dist_phi(c, .)`` from below on
-    each box: a unit with weights ``w`` over a box of centre ``m`` and
-    half-widths ``r`` has its pre-activation within ``a + w.m +- |w|.r``,
-    and the output layer takes the ReLU of the lower or upper end by the sign
-    of its weight. Boxes are scored exactly in order of their bound until the
-    next bound exceeds the best score found, so the result is the argmin
-    over all goals (ties: the lowest index, as :func:`goalmap.gsp.enumerate_policies`).
-    """
-
-    def __init__(self, dist: DistanceFunction, goals, *, leaf_size: int = 256):
-        goals = _as_2d(goals, "goals", dist.goal_dim)
-        if len(goals) == 0:
-            raise ValueError("goals must hold at least one goal")
-        if isinstance(leaf_size, bool) or not isinstance(leaf_size, (int, np.integer)) or leaf_size < 1:
-            raise ValueError(f"leaf_size must be a positive int, got {leaf_size!r}")
-        self.dist = dist
-        self.n = len(goals)
-        G = dist.normalise_goals(goals)
-        leaves, stack = [], [np.arange(len(G))]
-        while stack:  # k-d partition: split at the median of the widest side
-            idx = stack.pop()
-            if len(idx) <= leaf_size:
-                leaves.append(np.sort(idx))
-                continue
-            pts = G[idx]
-            o = np.argsort(pts[:, np.argmax(np.ptp(pts, axis=0))], kind="stable")
-            half = len(idx) // 2
-            stack += [idx[o[half:]], idx[o[:half]]]
-        self.order = np.concatenate(leaves)
-        sizes = np.array([len(leaf) for leaf in leaves])
-        self.starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
-        self.ends = np.cumsum(sizes)
-        lo = np.stack([G[leaf].min(axis=0) for leaf in leaves])
-        hi = np.stack([G[leaf].max(axis=0) for leaf in leaves])
-        _, Wg, _, w2, b2 = dist._layers()
-        Wg64 = Wg.astype(np.float64)
-        self._centre = ((lo + hi) / 2) @ Wg64  # (n_leaves, H)
-        self._radius = ((hi - lo) / 2) @ np.abs(Wg64)
-        self._feats = dist.goal_features(goals[self.order])  # W_g g, (n, H) float32, in leaf order
-        self._w2p, self._w2n = np.maximum(w2, 0).astype(np.float64), np.minimum(w2, 0).astype(np.float64)
-
-    @property
-    def n_leaves(self) -> int:
-        """Boxes of the partition."""
-        return len(self.starts)
-
-    def lower_bounds(self, codes) -> np.ndarray:
-        """``(m, n_leaves)`` lower bounds of ``Dist_phi(c, g)`` over each box (network units)."""
-        A = self.dist.code_features(codes).astype(np.float64)
-        b2 = self.dist._layers()[4]
-        out = np.empty((len(A), self.n_leaves))
-        step = max(1, 2**21 // max(1, self._centre.size))
-        for r in range(0, len(A), step):
-            pre = A[r : r + step, None, :] + self._centre[None]
-            out[r : r + step] = (np.maximum(pre - self._radius, 0) @ self._w2p
-                                 + np.maximum(pre + self._radius, 0) @ self._w2n + b2)
-        return out
-
-    def argmin(self, codes, *, chunk: int = 2**21):
-        """``(idx, dist)``: per code, the goal of least ``Dist_phi`` (its index in ``goals``) and that value.
-
-        Boxes are visited in rounds, every code scoring its next-best box in
-        one batched evaluation per round (at most ``chunk`` activations at once).
-        """
-        A = self.dist.code_features(codes)
-        m = len(A)
-        lower = self.lower_bounds(codes)
-        _, _, _, w2, b2 = self.dist._layers()
-        by_bound = np.argsort(lower, axis=1, kind="stable")
-        sorted_bounds = np.take_along_axis(lower, by_bound, axis=1)
-        best = np.full(m, np.inf)
-        arg = np.full(m, -1, dtype=np.int64)
-        width = int((self.ends - self.starts).max())
-        offsets = np.arange(width)
-        big = np.iinfo(np.int64).max
-        step = max(1, chunk // (width * A.shape[1]))
-        visited = 0
-        for r in range(self.n_leaves):
-            # float32 scores vs float64 bounds: a margin keeps the bound on the safe side
-            open_ = sorted_bounds[:, r] - 1e-4 * (1.0 + np.abs(np.where(np.isfinite(best), best, 0.0))) <= best
-            act = np.flatnonzero(open_)
-            if len(act) == 0:
-                break
-            visited += len(act)
-            for c in range(0, len(act), step):
-                rows_c = act[c : c + step]
-                leaf = by_bound[rows_c, r]
-                pos = self.starts[leaf][:, None] + offsets[None]
-                valid = pos < self.ends[leaf][:, None]
-                pos = np.minimum(pos, self.n - 1)
-                pre = A[rows_c, None, :] + self._feats[pos]
-                np.maximum(pre, 0.0, out=pre)
-                vals = (pre @ w2 + b2).astype(np.float64)
-                vals[~valid] = np.inf
-                v = vals.min(axis=1)
-                goal = np.where(vals == v[:, None], self.order[pos], big).min(axis=1)  # ties: lowest index
-                better = (v < best[rows_c]) | ((v == best[rows_c]) & (goal < arg[rows_c]))
-                best[rows_c[better]] = v[better]
-                arg[rows_c[better]] = goal[better]
-        self.last_visited = visited / max(1, m)
-        """Boxes scored per code in the last :meth:`argmin` (diagnostic)."""
-        return arg, best * self.dist.scale

@@ -34,25 +34,25 @@ from __future__ import annotations
 import copy
 import inspect
 import json
-import pickle
 import shutil
-import zipfile
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from goalmap import gsp
 from goalmap.buffer import Buffer
 from goalmap.cem import CEMResult, cem
 from goalmap.checks import check_choice, check_seed
-from goalmap.distance import DistanceFunction, GoalIndex, fit_distance
+from goalmap.distance import DistanceFunction, fit_distance
 from goalmap.encoders import Encoder, get_encoder
 from goalmap.follower_config import SEARCHES, FollowerConfig
+from goalmap.goal_index import GoalIndex
 from goalmap.goal_spaces import GoalSpace, embed
-from goalmap.io import atomic_writer, new_dir, replace_dir, sha256_file, write_bytes_atomic
+from goalmap.io import new_dir, replace_dir, sha256_file, write_bytes_atomic
+from goalmap.io import torch_load_state as _torch_load
+from goalmap.io import torch_save_atomic as _torch_save_atomic
 from goalmap.timing import phase
 from goalmap.trajectories import Trajectories
 
@@ -229,12 +229,14 @@ class InstructionFollower:
 
     def _fit_distance(self, task, demo_tr, idx, seed, init=None):
         codes = np.asarray(task.instructions, dtype=np.float64)
-        demo_h = self.encoder.encode(demo_tr)  # f(tau_c)
-        goal_h = self.encoder.encode(self.buffer.trajectories())  # f(tau_g)
+        demo_h, goal_h = self.encoder.encode(demo_tr), self.encoder.encode(self.buffer.trajectories())  # f(tau)
+        pair = getattr(self.encoder, "pair_distances", None)  # an encoder that compares trajectories its own way
+        targets = None if pair is None else pair(demo_tr, self.buffer.trajectories())
         if init is not None and (init.goal_dim != self.space.dim or init.code_dim != codes.shape[1]):
             init = None  # another instruction set or goal space: nothing to start from
         self.distance = fit_distance(codes[idx], demo_h, self.space.goals, goal_h, self.space.bounds,
-                                     config=self.config.distance, seed=seed, progress=self.progress, init=init)
+                                     config=self.config.distance, seed=seed, progress=self.progress, init=init,
+                                     targets=targets)
         self.info = {
             "task_name": task.name, "kind": task.kind, "encoder": self.encoder.name,
             "goal_space": self.space.name, "n_instructions": int(task.n_instructions),
@@ -476,23 +478,3 @@ class InstructionFollower:
         return (f"InstructionFollower({self.info.get('task_name')!r}, codes={self.code_dim}-D, "
                 f"goals={self.goal_dim}-D, buffer={len(self.buffer)} entries, search={self.config.search!r})")
 
-
-def _torch_save_atomic(state_dict: dict, path: Path) -> None:
-    with atomic_writer(path) as f:
-        torch.save(state_dict, f)
-
-
-def _torch_load(path: Path) -> dict:
-    """A state dict saved with :func:`_torch_save_atomic`, read with ``weights_only=True``; finite weights only."""
-    if not path.is_file():
-        raise FileNotFoundError(f"missing {path.name} in {path.parent}")
-    try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
-    except (RuntimeError, EOFError, zipfile.BadZipFile, pickle.UnpicklingError, OSError) as exc:
-        raise ValueError(f"{path} is truncated or corrupted: {exc}") from exc
-    if not isinstance(state, dict):
-        raise ValueError(f"{path} does not hold a state dict")
-    for key, value in state.items():
-        if isinstance(value, torch.Tensor) and value.is_floating_point() and not bool(torch.isfinite(value).all()):
-            raise ValueError(f"{path} is corrupted: its weights {key!r} are not finite")
-    return state

@@ -38,7 +38,7 @@ class FollowerConfig:
     cem: CEMConfig = field(default_factory=CEMConfig)
     """The cross-entropy method's settings (Algorithm 2)."""
     enumerate_index: bool = True
-    """Enumerate with :class:`goalmap.distance.GoalIndex` (exact branch and bound, ours); ``False``
+    """Enumerate with :class:`goalmap.goal_index.GoalIndex` (exact branch and bound, ours); ``False``
     scores every buffer goal through :func:`goalmap.gsp.enumerate_policies`. Both return the same entries."""
     enumerate_chunk: int = 8192
     """Buffer goals scored per call when every goal is scored (bounds memory on a large buffer)."""

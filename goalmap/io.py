@@ -157,3 +157,32 @@ def replace_dir(tmp, path) -> None:
     os.rename(path, old)
     os.rename(tmp, path)
     shutil.rmtree(old)
+
+
+def torch_save_atomic(state_dict: dict, path: Path) -> None:
+    """``torch.save`` of a state dict, written atomically."""
+    import torch
+
+    with atomic_writer(path) as f:
+        torch.save(state_dict, f)
+
+
+def torch_load_state(path: Path) -> dict:
+    """A state dict saved with :func:`torch_save_atomic`, read with ``weights_only=True``; finite weights only."""
+    import pickle
+    import zipfile
+
+    import torch
+
+    if not path.is_file():
+        raise FileNotFoundError(f"missing {path.name} in {path.parent}")
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except (RuntimeError, EOFError, zipfile.BadZipFile, pickle.UnpicklingError, OSError) as exc:
+        raise ValueError(f"{path} is truncated or corrupted: {exc}") from exc
+    if not isinstance(state, dict):
+        raise ValueError(f"{path} does not hold a state dict")
+    for key, value in state.items():
+        if isinstance(value, torch.Tensor) and value.is_floating_point() and not bool(torch.isfinite(value).all()):
+            raise ValueError(f"{path} is corrupted: its weights {key!r} are not finite")
+    return state
