@@ -32,7 +32,7 @@ LAYERS = [
                      "goalmap.experiments.summary", "goalmap.experiments.definitions",
                      "goalmap.experiments.results", "goalmap.experiments.trajectory_goals",
                      "goalmap.experiments.cost", "goalmap.experiments.cheap_follower",
-                     "goalmap.experiments.cheap_ppo"}),
+                     "goalmap.experiments.cheap_ppo", "goalmap.experiments.demo_efficiency"}),
     ("plots", {"goalmap.plots", "goalmap.plots."}),
     ("report, chapters and CLI", {"goalmap.experiments.report", "goalmap.experiments.chapter", "goalmap.cli",
                                   "goalmap", "goalmap.__main__"}),

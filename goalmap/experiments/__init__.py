@@ -13,6 +13,7 @@ from goalmap.experiments import (
     cheap_follower,  # noqa: F401  (registers C1, ours)
     cheap_ppo,  # noqa: F401  (registers C2, ours)
     definitions,  # noqa: F401  (registers the paper's four experiments)
+    demo_efficiency,  # noqa: F401  (registers D1, ours)
     trajectory_goals,  # noqa: F401  (registers T1, ours)
 )
 from goalmap.experiments.definitions import (
