@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed-$(shell cat pyproject.toml constraints.txt | cksum |
 export MUJOCO_GL ?= egl
 export OMP_NUM_THREADS ?= 1
 
-.PHONY: setup test test-fast book notebooks bench clean
+.PHONY: setup test test-fast book notebooks lab bench clean
 
 setup: $(STAMP)
 
@@ -37,6 +37,12 @@ test-fast: $(STAMP)
 book: $(STAMP)
 	mkdir -p _build && $(BIN)/jupyter-book build . -W --keep-going 2>&1 | tee _build/book.log
 	@echo "HTML in _build/html/index.html"
+
+# JupyterLab with jupytext: every chapter (notebooks/*.md) opens as a notebook ("Open With > Notebook"),
+# and saving writes back to the text file, which stays the source.
+lab: $(STAMP)
+	$(BIN)/python -m pip install --quiet -c constraints.txt -e '.[lab]'
+	$(BIN)/jupyter lab notebooks/
 
 bench: $(STAMP)
 	for b in benchmarks/*.py; do $(BIN)/python $$b; done

@@ -1,7 +1,6 @@
 title: "goalmap: from human instructions to robot policies"
 author: The goalmap authors
 copyright: "2026"
-logo: ""
 only_build_toc_files: true
 exclude_patterns: ["_build", ".venv", ".pytest_cache", "**/.pytest_cache", "**.ipynb", "**/.ipynb_checkpoints", "README.md", "results/**", "benchmarks/**", "tests/**"]
 
@@ -22,23 +21,16 @@ parse:
     - deflist
     - substitution
 
-repository:
-  url: https://github.com/goalmap/goalmap
-  path_to_book: .
-  branch: main
-
-launch_buttons:
-  notebook_interface: jupyterlab
-  binderhub_url: https://mybinder.org
-  colab_url: https://colab.research.google.com
-  thebe: true
-
+# No repository, launch or Binder/Colab buttons: the chapters are MyST text notebooks, which those
+# services do not open; README.md says how to run them (make lab).
 html:
-  use_repository_button: true
+  use_repository_button: false
   use_issues_button: false
   use_edit_page_button: false
 
 sphinx:
+  extra_extensions:
+    - sphinx-mathjax-offline  # MathJax from the book's own _static, no CDN: math renders offline
   config:
     bibtex_reference_style: author_year
     html_show_copyright: false

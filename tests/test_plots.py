@@ -254,3 +254,22 @@ def test_trajectory_goals_figure_draws_every_variant_and_the_oracles():
     assert [line.get_label() for line in oracles] == ["oracle (n=2)", "oracle, focused GEP (n=2)"]
     assert np.allclose(oracles[0].get_ydata(), [0.5 / b ** 0.2 for b in (1_000, 10_000, 100_000)])
     assert plots.method_color("ours-latent") != plots.method_color("ours")
+
+
+@pytest.mark.parametrize("name", ["masspoint-goal", "reacher-goal"])
+def test_a_heat_map_is_not_hidden_by_the_arena(name):
+    """The heat map shows: nothing of the arena's filled background is drawn over it, and its pixels vary."""
+    task = make_task(name)
+    xs, ys, goals = plots.goal_grid(task, 24)
+    fig = Figure(figsize=(3, 3))
+    ax = fig.subplots()
+    mesh = plots.draw_heatmap(ax, task, np.linalg.norm(goals, axis=1), xs, ys)
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    area = ax.bbox.width * ax.bbox.height
+    covering = [p for p in ax.patches if p.get_zorder() >= mesh.get_zorder() and p.get_fill()
+                and to_rgba(p.get_facecolor())[3] > 0 and p.get_window_extent().width
+                * p.get_window_extent().height > 0.2 * area]  # targets are small; a background is not
+    assert not covering, [p.get_gid() for p in covering]
+    pixels = np.asarray(canvas.buffer_rgba())[..., :3].reshape(-1, 3)
+    assert len(np.unique(pixels // 16, axis=0)) > 20  # a colour ramp, not one grey disc

@@ -66,7 +66,7 @@ DEMO_EFFICIENCY = register_experiment(Experiment(
     units={"ours": "demonstration steps"},
     configs={"quick": DemoEfficiencyConfig(explore_steps=2_000, demos=(1, 3)), "full": DemoEfficiencyConfig()},
     methods=("ours",), runner=run_demo_efficiency, chapter="notebooks/06_data_efficiency",
-    settings=method_settings, in_report=False,
+    settings=method_settings,
 ))
 
 __all__ = ["DEMO_EFFICIENCY", "DemoEfficiencyConfig", "run_demo_efficiency"]

@@ -1,100 +1,37 @@
-"""The reproduction report: each claim of the paper set against the full-profile results.
+"""The reproduction report: the claims' verdicts and the steps to threshold, from the full-profile results.
 
-The paper's five claims (section 4; listed in :data:`CLAIMS`) are stated in
-words. To give each a verdict, every claim is split into checks that can be
-computed from the curves: one check per task (and, for claim 5, per part of
-the claim), each passing or failing. A claim **holds** when every check
-passes, **partly** holds when some do, and **does not hold** when none do.
-The rules are ours; they are written out in :data:`RULES` and on the
-book's reproduction page, so a reader can disagree with a rule and still
-read the numbers.
-
-Only full-profile results count; a task whose runs are not all present is
-listed as missing and left out of the verdict.
+The claims, their rules and their judging live in
+:mod:`goalmap.experiments.claims` (re-exported here); this module loads the
+results (only full-profile runs count; a task whose runs are not all present
+is listed as missing and left out of the verdict), writes the tables of the
+book's reproduction page and ``results/summary.json``, and gives the page the
+numbers its prose cites (:func:`page_numbers`), so that none is typed by hand.
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from goalmap.experiments.claims import (  # noqa: F401  (the claims' names, re-exported)
+    CLAIMS,
+    PAPER_TASKS,
+    RULES,
+    SENTENCES,
+    Check,
+    Verdict,
+    _curves,
+    judge,
+)
 from goalmap.experiments.registry import experiment_names, get_experiment
 from goalmap.experiments.results import read_result
 from goalmap.experiments.runner import plan_runs
 from goalmap.experiments.summary import (
-    group,
-    mean_curve,
     steps_to_threshold,
     thresholds,
 )
 from goalmap.tables import markdown_table
-
-#: The paper's claims, by number: (experiment, words).
-CLAIMS = {
-    1: ("data-efficiency", "ours fits the task quicker than RL and BC"),
-    2: ("data-efficiency", "RL needs more than 50k steps to do better; BC never gets that low within 10k"),
-    3: ("instruction-swap", "ours adapts to a new instruction set with less data"),
-    4: ("action-swap", "with a new action space, ours re-explores only and its error drops fast"),
-    5: ("noise-ablation", "sigma = 0.5 falls fastest then rebounds after about 100k; 0.01 is slower "
-                          "without a rebound; 0.1 is the most robust"),
-}
-
-#: How each claim is checked, per task (ours).
-RULES = {
-    1: "one check against each baseline: ours reaches the success threshold with fewer steps than PPO "
-       "(environment steps), and than BC (the environment steps of its demonstrations); a method that "
-       "never reaches it counts as infinitely slow, and if neither reaches it the lower final score wins",
-    2: "(a) PPO's mean score does not reach the success threshold within 50k steps; and (b) BC's "
-       "best mean score with at most 10k demonstration steps is worse than ours at 10k steps",
-    3: "ours reaches the threshold with less adaptation data than PPO and BC (ours and BC: steps of "
-       "the new demonstrations; PPO: environment steps), with the same tie rule as claim 1",
-    4: "ours reaches the threshold in the new action space with fewer environment steps than PPO and "
-       "than BC (steps of its new demonstrations), with the same tie rule as claim 1",
-    5: "(a) 0.5 falls fastest: it reaches the threshold in the fewest steps (a tie goes to the lower "
-       "score at the first budget where the tied curves differ); (b) 0.5 rebounds: its score at the last budget is more than 10% above "
-       "its best score up to 100k; (c) 0.01 is slower: worse than 0.5 at the first budget; "
-       "(d) 0.01 does not rebound (same 10% rule); (e) 0.1 is the most robust: the lowest mean "
-       "score averaged over the whole grid",
-}
-
-
-@dataclass
-class Check:
-    """One computed check of a claim."""
-
-    task: str
-    """The task the check is about."""
-    passed: bool
-    """Whether it passes."""
-    evidence: str
-    """The numbers behind it, in words."""
-    part: str = ""
-    """Which part of the claim: ``vs PPO``, ``vs BC`` (claims 1, 3, 4) or a letter (claims 2, 5)."""
-
-
-@dataclass
-class Verdict:
-    """A claim's verdict and the checks it rests on."""
-
-    number: int
-    experiment: str
-    claim: str
-    rule: str
-    checks: list = field(default_factory=list)
-    missing: list = field(default_factory=list)
-    """Tasks left out because some of their full-profile runs are not present."""
-
-    @property
-    def verdict(self) -> str:
-        """``holds``, ``partly``, ``does not hold`` or ``not yet measured``."""
-        if not self.checks:
-            return "not yet measured"
-        n = sum(c.passed for c in self.checks)
-        return "holds" if n == len(self.checks) else ("partly" if n else "does not hold")
-
 
 # -- loading ------------------------------------------------------------------------------
 
@@ -153,147 +90,26 @@ def group_runs(runs) -> dict:
     return out
 
 
-# -- curve helpers ------------------------------------------------------------------------
-
-def _curves(records) -> dict:
-    """``{(task, method): mean curve}``."""
-    return {(t, m): mean_curve(recs) for (t, m), recs in group(records, ("task", "method")).items()}
-
-
-def _key(curve, threshold):
-    """Sort key of "fits quicker": steps to threshold (inf if never), then the final score."""
-    s = steps_to_threshold(curve, threshold)
-    return (math.inf if s is None else s, float(curve["mean"][-1]))
-
-
-def _fmt_steps(curve, threshold, unit="") -> str:
-    s = steps_to_threshold(curve, threshold)
-    return f"{s:,}{unit}" if s is not None else f"not reached in {int(round(curve['x'][-1])):,}{unit} " \
-        f"(final {curve['mean'][-1]:.3f})"
-
-
-def _at(curve, x):
-    """The mean score at grid point ``x`` (the point whose x is nearest)."""
-    i = int(np.argmin(np.abs(curve["x"] - x)))
-    return float(curve["mean"][i])
-
-
-def _tasks(curves, methods) -> list:
-    tasks = sorted({t for t, _ in curves})
-    return [t for t in tasks if all((t, m) in curves for m in methods)]
-
-
-def _quicker_checks(curves, others, unit_other) -> list:
-    """Claims 1, 3 and 4: ours against each of ``others`` by steps to threshold (one check each)."""
-    thr = thresholds()
-    out = []
-    for task in _tasks(curves, ("ours", *others)):
-        ours = curves[task, "ours"]
-        for m in others:
-            other = curves[task, m]
-            out.append(Check(task, _key(ours, thr[task]) < _key(other, thr[task]), part=f"vs {m.upper()}",
-                             evidence=f"ours {_fmt_steps(ours, thr[task], unit_other.get('ours', ''))}; "
-                                      f"{m.upper()} {_fmt_steps(other, thr[task], unit_other.get(m, ''))}"))
-    return out
-
-
-def _claim2_checks(curves) -> list:
-    thr = thresholds()
-    out = []
-    for task in _tasks(curves, ("ours", "ppo", "bc")):
-        ours, ppo, bc = curves[task, "ours"], curves[task, "ppo"], curves[task, "bc"]
-        reached = steps_to_threshold(ppo, thr[task])
-        out.append(Check(task, reached is None or reached > 50_000, part="a", evidence=(
-            f"PPO reaches the threshold at {reached:,} steps" if reached is not None else
-            f"PPO does not reach it within {int(round(ppo['x'][-1])):,} steps (final {ppo['mean'][-1]:.3f})")))
-        within = bc["x"] <= 10_000
-        bc_best = float(bc["mean"][within].min()) if within.any() else math.inf
-        ours10 = _at(ours, 10_000)
-        out.append(Check(task, bc_best > ours10, part="b", evidence=(
-            f"BC's best within 10k demonstration steps {bc_best:.3f}; ours at 10k {ours10:.3f}")))
-    return out
-
-
-def _rebounds(curve, last_x=100_000) -> tuple[bool, float, float]:
-    early = curve["x"] <= last_x
-    best = float(curve["mean"][early].min())
-    last = float(curve["mean"][-1])
-    return last > 1.1 * best, best, last
-
-
-def _first_difference(curves, task, methods) -> int:
-    """Index of the first budget at which the mean curves of ``methods`` are not all equal."""
-    means = np.array([curves[task, m]["mean"] for m in methods])
-    differ = np.flatnonzero(np.ptp(means, axis=0) > 1e-12)
-    return int(differ[0]) if differ.size else 0
-
-
-def _speed_key(curve, curves, task, methods):
-    """Steps to threshold, then the score at the first budget where the curves of ``methods`` differ."""
-    i = _first_difference(curves, task, methods)
-    s = steps_to_threshold(curve, thresholds()[task])
-    return (math.inf if s is None else s, float(curve["mean"][i]))
-
-
-def _claim5_checks(curves) -> list:
-    methods = ("ours-sigma0.01", "ours-sigma0.1", "ours-sigma0.5")
-    thr = thresholds()
-    out = []
-    for task in _tasks(curves, methods):
-        lo, _, hi = (curves[task, m] for m in methods)
-        speed = {m: _speed_key(curves[task, m], curves, task, methods) for m in methods}
-        fastest = min(speed, key=speed.get)
-        words = ", ".join(f"{m.removeprefix('ours-sigma')}: {_fmt_steps(curves[task, m], thr[task])}"
-                          for m in methods)
-        if len({k[0] for k in speed.values()}) < len(methods):  # a tie in steps: say how it is broken
-            i = _first_difference(curves, task, methods)
-            words += f"; at {int(round(lo['x'][i])):,} steps, the first budget where they differ, " + ", ".join(
-                f"{m.removeprefix('ours-sigma')}: {curves[task, m]['mean'][i]:.3f}" for m in methods)
-        out.append(Check(task, fastest == "ours-sigma0.5", part="a", evidence=f"steps to threshold {words}"))
-        reb, best, last = _rebounds(hi)
-        out.append(Check(task, reb, part="b", evidence=(
-            f"0.5: best up to 100k {best:.3f}, at {int(hi['x'][-1]):,} {last:.3f}")))
-        out.append(Check(task, speed["ours-sigma0.01"] > speed["ours-sigma0.5"], part="c",
-                         evidence=f"steps to threshold {words}"))
-        reb, best, last = _rebounds(lo)
-        out.append(Check(task, not reb, part="d", evidence=(
-            f"0.01: best up to 100k {best:.3f}, at {int(lo['x'][-1]):,} {last:.3f}")))
-        avg = {m: float(np.mean(curves[task, m]["mean"])) for m in methods}
-        out.append(Check(task, min(avg, key=avg.get) == "ours-sigma0.1", part="e", evidence=(
-            "mean over the grid: " + ", ".join(f"{m.removeprefix('ours-sigma')}: {v:.3f}"
-                                                for m, v in avg.items()))))
-    return out
-
+# -- verdicts ---------------------------------------------------------------------------
 
 def verdicts(results_dir) -> list[Verdict]:
     """The verdict of every claim of :data:`CLAIMS` from the full-profile results in ``results_dir``."""
-    records, missing = load_full_results(Path(results_dir))
-    out = []
-    for n, (exp, text) in CLAIMS.items():
-        curves = _curves(records[exp])
-        units = {m: f" {u}" for m, u in get_experiment(exp).units.items()}
-        if n in (1, 3, 4):
-            checks = _quicker_checks(curves, ("ppo", "bc"), units)
-        elif n == 2:
-            checks = _claim2_checks(curves)
-        else:
-            checks = _claim5_checks(curves)
-        gone = sorted({t for t, *_ in missing[exp]})
-        out.append(Verdict(n, exp, text, RULES[n], checks, gone))
-    return out
+    return judge(*load_full_results(Path(results_dir)))
 
 
 # -- Markdown -----------------------------------------------------------------------------
 
 def verdict_markdown(results_dir, verdicts_: list | None = None) -> str:
-    """The reproduction table: one row per claim, with its verdict and the checks' numbers.
+    """The reproduction table: one row per claim, with its verdict and the tally of its checks.
 
     ``verdicts_``: :func:`verdicts` of ``results_dir`` if already computed (else computed here).
     """
     rows = []
     for v in verdicts_ or verdicts(results_dir):
-        passed = sum(c.passed for c in v.checks)
-        detail = f"{passed} of {len(v.checks)} checks pass" if v.checks else "no complete results"
+        detail = f"{v.tally()} (of {len(v.counted)} checks)" if v.counted else "no complete results"
+        extra = len(v.checks) - len(v.counted)
+        if extra:
+            detail += f"; {extra} more on other tasks, as extensions"
         if v.missing:
             detail += f"; not yet measured on {', '.join(v.missing)}"
         rows.append([f"({v.number}) {v.claim}", v.experiment, detail, f"**{v.verdict}**"])
@@ -301,22 +117,22 @@ def verdict_markdown(results_dir, verdicts_: list | None = None) -> str:
 
 
 def checks_markdown(results_dir, number: int, verdicts_: list | None = None) -> str:
-    """The checks of claim ``number``, one row each, with their numbers (``verdicts_`` as above)."""
+    """The checks of claim ``number``, one row each, with their axis and numbers (``verdicts_`` as above)."""
     v = next(v for v in verdicts_ or verdicts(results_dir) if v.number == number)
     if not v.checks:
         return "*No complete full-profile results for this claim yet.*"
-    rows = [[c.task, c.part, "yes" if c.passed else "no", c.evidence] for c in v.checks]
-    header = ["task", "part", "passes", "numbers"]
-    return markdown_table(header, rows)
+    rows = [[c.task + (" (extension)" if c.extension else ""), c.part, c.outcome, c.axis, c.evidence]
+            for c in v.checks]
+    return markdown_table(["task", "part", "outcome", "axis", "numbers (mean [95% interval], success rate)"], rows)
 
 
 def steps_data(results_dir) -> list[dict]:
     """Steps to the threshold of every planned (experiment, task, method) of the full profile.
 
     One dict per row: ``experiment``, ``task``, ``method``, ``steps`` (the
-    first budget at which the mean score over seeds is at or below the task's
-    threshold, ``None`` if never), ``budget`` (the largest budget),
-    ``final`` (the mean score there), ``unit`` (the experiment's, :meth:`Experiment.unit`) and
+    first budget from which the mean score over seeds stays at or below the
+    task's threshold, ``None`` if none), ``budget`` (the largest budget),
+    ``final`` (the mean score there), ``success`` (the mean success rate there), ``unit`` (the experiment's, :meth:`Experiment.unit`) and
     ``runs`` / ``planned`` (results present of those planned; ``steps``,
     ``budget`` and ``final`` are ``None`` unless all are present).
     """
@@ -330,11 +146,12 @@ def steps_data(results_dir) -> list[dict]:
             for m in get_experiment(exp).methods:
                 row = {"experiment": exp, "task": task, "method": m,
                        "unit": get_experiment(exp).unit(m),
-                       "steps": None, "budget": None, "final": None}
+                       "steps": None, "budget": None, "final": None, "success": None}
                 if (task, m) in curves:
                     c = curves[task, m]
                     row.update(steps=steps_to_threshold(c, thr[task]), budget=int(round(c["x"][-1])),
-                               final=float(c["mean"][-1]), runs=c["n"], planned=c["n"])
+                               final=float(c["mean"][-1]), success=_rate(c["success"][-1]),
+                               runs=c["n"], planned=c["n"])
                 else:
                     row.update(runs=absent[task, m][0], planned=absent[task, m][1])
                 out.append(row)
@@ -344,8 +161,8 @@ def steps_data(results_dir) -> list[dict]:
 def steps_markdown(results_dir, experiment: str, data: list | None = None) -> str:
     """Steps to the success threshold of every (task, method) of ``experiment``: one row per task.
 
-    Each cell is the first budget at which the mean score over seeds is at
-    or below the task's threshold, in the units of the experiment's record; "not
+    Each cell is the first budget from which the mean score over seeds stays
+    at or below the task's threshold, in the units of the experiment's record; "not
     reached" gives the largest budget and the final mean score instead.
     """
     exp = get_experiment(experiment)
@@ -360,12 +177,73 @@ def steps_markdown(results_dir, experiment: str, data: list | None = None) -> st
             if r["budget"] is None:
                 cells.append(f"not yet measured ({r['runs']} of {r['planned']} runs)")
             elif r["steps"] is None:
-                cells.append(f"not reached in {r['budget']:,} (final {r['final']:.3f})")
+                cells.append(f"not reached in {r['budget']:,} (final {r['final']:.3f}{_pct(r)})")
             else:
-                cells.append(f"{r['steps']:,}")
+                cells.append(f"{r['steps']:,} (final {r['final']:.3f}{_pct(r)})")
         rows.append(cells)
     header = ["task", *(f"{m} ({exp.unit(m)})" for m in methods)]
     return markdown_table(header, rows)
+
+
+def _rate(v) -> float | None:
+    return None if v is None or not np.isfinite(v) else float(v)
+
+
+def _pct(row) -> str:
+    return "" if row.get("success") is None else f", {row['success']:.0%} success"
+
+
+BADGES = {"holds": "success", "partly": "warning", "does not hold": "danger", "inconclusive": "secondary",
+          "not yet measured": "light"}
+"""The sphinx-design badge colour of each verdict."""
+
+
+def badge(verdict: str) -> str:
+    """A verdict as a coloured MyST badge, e.g. ``{bdg-success}`holds```."""
+    return f"{{bdg-{BADGES[verdict]}}}`{verdict}`"
+
+
+def headline_markdown(results_dir, verdicts_: list | None = None) -> str:
+    """The page's headline: each claim, the paper's sentence, what we measured, and the verdict as a badge."""
+    rows = []
+    for v in verdicts_ or verdicts(results_dir):
+        measured = f"{v.tally()} of {len(v.counted)} checks" if v.counted else "no complete results"
+        if v.missing:
+            measured += f"; not yet measured on {', '.join(v.missing)}"
+        rows.append([f"**({v.number})** {v.claim}", f"*{v.sentence}*", measured, badge(v.verdict)])
+    return markdown_table(["claim", "the paper says", "measured", "verdict"], rows)
+
+
+def page_numbers(summary_: dict) -> dict:
+    """The numbers the reproduction page's prose cites, computed from a :func:`summary` (``results/summary.json``).
+
+    Keys are glue names, values the text shown. Counts of verdicts and of
+    checks by outcome, and the steps and final scores the prose discusses.
+    """
+    out = {}
+    vs = summary_["verdicts"]
+    for word in BADGES:
+        out[f"claims-{word.replace(' ', '-')}"] = str(sum(v["verdict"] == word for v in vs))
+    ppo = [c for v in vs if v["claim"] in (1, 3, 4) for c in v["checks"] if c["part"] == "vs PPO"]
+    bc = [c for v in vs if v["claim"] in (1, 3, 4) for c in v["checks"] if c["part"] == "vs BC"]
+    for name, checks in (("ppo", ppo), ("bc", bc)):
+        out[f"vs-{name}-total"] = str(len(checks))
+        for outcome in ("passes", "fails", "inconclusive"):
+            out[f"vs-{name}-{outcome}"] = str(sum(c["outcome"] == outcome for c in checks))
+    rows = {(r["experiment"], r["task"], r["method"]): r for r in summary_["steps_to_threshold"]}
+    for (exp, task, method), r in rows.items():
+        key, absent = f"{exp}-{task}-{method}", "not yet measured"
+        out[f"{key}-final"] = absent if r["final"] is None else f"{r['final']:.3f}"
+        out[f"{key}-steps"] = absent if r["budget"] is None else (
+            "not reached" if r["steps"] is None else f"{r['steps']:,}")
+        out[f"{key}-success"] = absent if r.get("success") is None else f"{r['success']:.0%}"
+    for v in vs:
+        for part in sorted({c["part"] for c in v["checks"]}):
+            mine = [c for c in v["checks"] if c["part"] == part]
+            for outcome in ("passes", "fails", "inconclusive"):
+                out[f"claim{v['claim']}-{part.replace(' ', '-').lower()}-{outcome}"] = \
+                    str(sum(c["outcome"] == outcome for c in mine))
+    return out
 
 
 # -- the summary file ---------------------------------------------------------------------
@@ -381,13 +259,13 @@ def summary(results_dir, verdicts_: list | None = None, steps: list | None = Non
     from the same results gives the same file.
     """
     return {
-        "format": "goalmap.experiments.summary", "version": 1, "profile": "full",
+        "format": "goalmap.experiments.summary", "version": 2, "profile": "full",
         "thresholds": thresholds(),
         "steps_to_threshold": steps if steps is not None else steps_data(results_dir),
-        "verdicts": [{"claim": v.number, "experiment": v.experiment, "text": v.claim, "rule": v.rule,
-                      "verdict": v.verdict, "missing_tasks": v.missing,
-                      "checks": [{"task": c.task, "part": c.part, "passed": bool(c.passed),
-                                  "evidence": c.evidence} for c in v.checks]}
+        "verdicts": [{"claim": v.number, "experiment": v.experiment, "text": v.claim, "sentence": v.sentence,
+                      "rule": v.rule, "verdict": v.verdict, "missing_tasks": v.missing,
+                      "checks": [{"task": c.task, "part": c.part, "outcome": c.outcome, "axis": c.axis,
+                                  "extension": c.extension, "evidence": c.evidence} for c in v.checks]}
                      for v in (verdicts_ or verdicts(results_dir))],
     }
 

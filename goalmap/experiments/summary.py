@@ -15,8 +15,10 @@ def mean_curve(records: list[dict], x: str = "steps") -> dict:
     of demonstrations), and ``x`` is the mean of their ``x`` values: the
     environment steps of BC's demonstrations, for instance, differ a little
     from seed to seed. Curves of unequal lengths are cut to the shortest.
-    Returns ``{"x", "mean", "low", "high", "n"}`` (Student's t interval; zero
-    width for a single seed).
+    Returns ``{"x", "mean", "low", "high", "n", "ys", "success"}`` (Student's t
+    interval, zero width for a single seed; ``ys`` the per-seed scores
+    ``(seeds, points)``; ``success`` the mean success rate, NaN where a record
+    has none), and ``"demos"`` when every point names its demonstrations.
     """
     from scipy import stats
 
@@ -32,13 +34,27 @@ def mean_curve(records: list[dict], x: str = "steps") -> dict:
         half = stats.t.ppf(0.975, n_runs - 1) * ys.std(axis=0, ddof=1) / np.sqrt(n_runs)
     else:
         half = np.zeros_like(mean)
-    return {"x": xs.mean(axis=0), "mean": mean, "low": mean - half, "high": mean + half, "n": n_runs}
+    success = np.array([[r["curve"][i].get("success", np.nan) for i in range(n_points)] for r in records],
+                       dtype=np.float64).mean(axis=0)
+    out = {"x": xs.mean(axis=0), "mean": mean, "low": mean - half, "high": mean + half, "n": n_runs,
+           "ys": ys, "success": success}
+    if all("demos" in r["curve"][i] for r in records for i in range(n_points)):
+        out["demos"] = np.array([records[0]["curve"][i]["demos"] for i in range(n_points)])
+    return out
 
 
 def steps_to_threshold(curve: dict, threshold: float):
-    """The first x at which the mean score is at most ``threshold``, or ``None`` if never."""
-    hit = np.flatnonzero(curve["mean"] <= threshold)
-    return int(round(curve["x"][hit[0]])) if hit.size else None
+    """The first x from which the mean score *stays* at most ``threshold`` at every larger budget; ``None`` if none.
+
+    A dip below the threshold that comes back above is not a reach
+    (:func:`goalmap.experiments.judging.reaches_by`).
+    """
+    from goalmap.experiments.judging import reaches_by
+
+    if len(curve["x"]) == 0:
+        return None
+    x = reaches_by(curve["x"], curve["mean"], threshold)
+    return None if x is None else int(round(x))
 
 
 def group(records: list[dict], keys=("experiment", "task", "method")) -> dict:

@@ -57,7 +57,8 @@ def draw_heatmap(ax, task, values, xs, ys, *, instruction=None, cmap="magma_r", 
     if env.disc and reach_only:
         X, Y = np.meshgrid(xs, ys)
         grid[np.hypot(X, Y) > env.half_width] = np.nan
-    mesh = ax.pcolormesh(xs, ys, grid, cmap=cmap, vmin=vmin, vmax=vmax, shading="nearest", zorder=0,
+    # above the arena's filled background (Reacher's reach disc, zorder 0), below its drawing (zorder >= 1)
+    mesh = ax.pcolormesh(xs, ys, grid, cmap=cmap, vmin=vmin, vmax=vmax, shading="nearest", zorder=0.5,
                          gid="heatmap", rasterized=True)
     draw_arena(ax, task, instruction=instruction, labels=False, route=False)
     return mesh
