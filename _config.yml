@@ -24,6 +24,7 @@ parse:
 # No repository, launch or Binder/Colab buttons: the chapters are MyST text notebooks, which those
 # services do not open; README.md says how to run them (make lab).
 html:
+  favicon: book/figures/favicon.png
   use_repository_button: false
   use_issues_button: false
   use_edit_page_button: false
@@ -34,6 +35,8 @@ sphinx:
   config:
     bibtex_reference_style: author_year
     html_show_copyright: false
+    html_context:
+      default_mode: light  # the theme's colour mode from the first visit (no "invalid theme mode" error)
     suppress_warnings: ["mystnb.unknown_mime_type"]
     nb_merge_streams: true
     nb_render_markdown_format: myst

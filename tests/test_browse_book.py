@@ -1,0 +1,65 @@
+"""The book's browser check (.ci/browse_book.py) catches what a reader would see: tested on small pages."""
+
+import importlib.util
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("playwright", reason="the browser check needs Playwright (pip install playwright)")
+if shutil.which("chromium") is None and shutil.which("chromium-browser") is None:
+    pytest.skip("the browser check needs Debian's chromium (make browser)", allow_module_level=True)
+
+_spec = importlib.util.spec_from_file_location("browse_book", Path(__file__).parents[1] / ".ci" / "browse_book.py")
+browse_book = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(browse_book)
+
+PAGE = """<!doctype html><html><head><meta charset="utf-8"><link rel="icon" href="data:,">
+<meta name="viewport" content="width=device-width"></head>
+<body><main><article class="bd-article">{body}</article></main></body></html>"""
+
+
+def _png(path: Path, blank: bool):
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(2, 1.5))
+    ax = fig.subplots()
+    if not blank:
+        ax.imshow(np.linspace(0, 1, 64).reshape(8, 8), cmap="viridis")
+    else:
+        ax.set_axis_off()
+    fig.savefig(path)
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    root = tmp_path_factory.mktemp("site")
+    _png(root / "plot.png", blank=False)
+    _png(root / "blank.png", blank=True)
+    fig = '<figure><img src="{}"><figcaption>What it shows.</figcaption></figure>'
+    wide = "<table><tr>" + "".join(f"<td>column {i} with some text</td>" for i in range(40)) + "</tr></table>"
+    pages = {
+        "good.html": fig.format("plot.png") + f'<div style="overflow-x: auto">{wide}</div>',
+        "blank.html": fig.format("blank.png"),
+        "nocaption.html": '<img src="plot.png">',
+        "console.html": fig.format("plot.png") + "<script>console.error('boom')</script>",
+        "overflow.html": fig.format("plot.png") + wide,
+        "missing.html": fig.format("nowhere.png"),
+    }
+    for name, body in pages.items():
+        (root / name).write_text(PAGE.format(body=body))
+    return root
+
+
+def test_a_clean_page_passes_and_each_fault_is_caught(site):
+    results = browse_book.browse(site, ["good.html", "blank.html", "nocaption.html", "console.html",
+                                        "overflow.html", "missing.html"], shots=site / "shots")
+    for width in browse_book.WIDTHS:
+        assert results["good.html", width] == []
+        assert any("blank image" in p for p in results["blank.html", width])
+        assert any("without a caption" in p for p in results["nocaption.html", width])
+        assert any("console error: boom" in p for p in results["console.html", width])
+        assert any("scrolls sideways" in p and "table" in p for p in results["overflow.html", width])
+        assert any("HTTP 404" in p or "not loaded" in p for p in results["missing.html", width])
+    assert (site / "shots" / "good-390.png").exists()
