@@ -25,9 +25,10 @@ notebooks: $(STAMP)
 	$(BIN)/jupytext --quiet --to ipynb notebooks/*.md
 
 # The whole suite: unit tests, slow learning tests, and every notebook run by nbval
-# on the quick profile.
+# on the quick profile, one worker process per core (the cells of a notebook stay on one worker, in order).
 test: notebooks
-	GOALMAP_PROFILE=quick $(BIN)/python -m pytest tests notebooks/*.ipynb --nbval-lax -p no:cacheprovider
+	GOALMAP_PROFILE=quick $(BIN)/python -m pytest tests notebooks/*.ipynb --nbval-lax -p no:cacheprovider \
+		-n auto --dist loadgroup
 
 # Unit tests only, without slow learning runs or notebooks.
 test-fast: $(STAMP)

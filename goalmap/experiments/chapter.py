@@ -6,7 +6,7 @@ Every function takes the experiment's name and returns what the cell shows:
 - :func:`full_figure`: the figure of the committed full-profile results (or, while some are
   missing, the table of what is there);
 - :func:`steps_table`: steps to the success threshold of every task and method;
-- :func:`quick_run`: on the quick profile, the experiment run live (its figure and table).
+- :func:`quick_run`, :func:`quick_table`: on the quick profile, the experiment run live (its figure, its table).
 
 Figures are written under the project's ``_build/figures/``, wherever the
 notebook runs.
@@ -52,13 +52,18 @@ def steps_table(name: str) -> Markdown:
 
 
 def quick_run(name: str):
-    """On the quick profile, run ``name`` live (cached per version of the code) and show it; else a note."""
+    """On the quick profile, run ``name`` live (cached per version of the code) and return its figure; else a note."""
     if get_profile().name != "quick":
         print("Full profile: see the figure above.")
         return None
     records, where = results_for(name, progress=False)
     print(f"{len(records)} runs ({where})")
-    from IPython.display import display
+    return figure_experiment(records, name, thresholds(), save_to=FIGURES / f"{name}-quick")
 
-    display(figure_experiment(records, name, thresholds(), save_to=FIGURES / f"{name}-quick"))
+
+def quick_table(name: str):
+    """On the quick profile, the steps-to-threshold table of :func:`quick_run`'s runs (cached); else nothing."""
+    if get_profile().name != "quick":
+        return None
+    records, _ = results_for(name, progress=False)
     return Markdown(threshold_markdown(records, x_unit="steps"))

@@ -79,7 +79,7 @@ def figure_steps_to_threshold(rows, *, save_to=None):
     """Steps to the success threshold of every experiment, task and method, on one log axis.
 
     ``rows`` are :func:`goalmap.experiments.report.steps_data`'s. A filled
-    marker is where the mean score first reaches the threshold; an open
+    marker is the first budget from which the mean score stays at or below the threshold; an open
     marker with an arrow is a method that did not reach it within its
     budget, drawn at that budget; rows not yet measured are left blank.
     """

@@ -20,13 +20,16 @@ VARIANT_COLORS = {"ours-sigma0.01": "#9ecae1", "ours-sigma0.1": "#1f77b4", "ours
                   "ours-latent": "#17becf", "ours-latent-cem": "#9467bd", "ours-points": "#8c564b",
                   "ours-latent-focus": "#e377c2",
                   # the cheaper fits of experiment C1 (goalmap.experiments.cheap_follower)
-                  "ours-warm": "#bcbd22", "ours-warm-short": "#ff9896"}
+                  "ours-warm": "#bcbd22", "ours-warm-short": "#ff9896",
+                  # PPO with several environments side by side (experiment C2)
+                  "ppo-8envs": "#8c4a00"}
 
 #: One label per method, the same in every figure and table of the book.
 METHOD_LABELS = {"ours": "ours", "ppo": "PPO", "bc": "BC", "random": "random",
                  "ours-latent": "ours, latent h", "ours-latent-cem": "ours, latent h, CEM",
                  "ours-points": "ours, 8 points", "ours-latent-focus": "ours, latent h, focused GEP",
-                 "ours-warm": "ours, warm starts", "ours-warm-short": "ours, warm starts, shorter fits"}
+                 "ours-warm": "ours, warm starts", "ours-warm-short": "ours, warm starts, shorter fits",
+                 "ppo-8envs": "PPO, 8 environments"}
 
 
 def method_color(method: str):
