@@ -39,6 +39,8 @@ class Profile:
     """Seeds of the experiments' runs and of chapter 2's curves."""
     encoders: dict = field(default_factory=dict)
     """Settings of the follower's encoders (``FollowerConfig.encoders``): fewer epochs on ``quick``."""
+    distance: dict = field(default_factory=dict)
+    """Settings of ``Dist_phi``'s training (fields of ``DistanceConfig``): shorter fits on ``quick``."""
     curve_points: int = 12
     """Chapter 2: step counts per exploration curve, log-spaced from ``first_step`` to the budget."""
     first_step: int = 1_000
@@ -80,7 +82,8 @@ class Profile:
 PROFILES = {
     "quick": Profile(
         name="quick", demos_per_instruction=3, random_controllers=64, seeds=(0, 1),
-        encoders={"gru-autoencoder": {"epochs": 15}}, curve_points=8, bc_demos=(1, 2, 5),
+        encoders={"gru-autoencoder": {"epochs": 15}}, distance={"batches_per_epoch": 25, "patience": 5},
+        curve_points=8, bc_demos=(1, 2, 5),
         bc_tasks=("masspoint-goal", "reacher-goal", "masspoint-traj"),
     ),
     "full": Profile(

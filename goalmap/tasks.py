@@ -27,6 +27,11 @@ from goalmap.trajectories import Demos, Trajectories, pad_after_end
 
 INSTRUCTION_SETS = ("onehot", "random-binary")
 
+#: The last demonstrations drawn, by (task identity, count, seed, demonstrator settings): a seeded
+#: draw is the same every time, and the planner of reacher-traj is slow (ours: kept in this process only).
+_DEMOS: dict = {}
+_DEMOS_KEPT = 16
+
 #: Size of the random binary codes of the unfamiliar instruction set (ours).
 RANDOM_BINARY_DIM = 8
 
@@ -284,6 +289,10 @@ class Task:
             raise TypeError("demonstrate() needs demos_per_instruction")
         n = check_int(demos_per_instruction, "demos_per_instruction", 1)
         cfg = config or self.demo_config
+        key = (json.dumps(self.identity(), sort_keys=True), n, int(seed), repr(cfg))
+        if key in _DEMOS:  # the same seeded draw again (a sweep's runs share their demonstrations): a copy
+            d = _DEMOS[key]
+            return Demos(d.obs.copy(), d.lengths.copy(), d.instruction_indices.copy(), d.actions.copy())
         rng = np.random.default_rng(seed)
         env = self.make_env()
         idx = np.repeat(np.arange(self.n_instructions), n)
@@ -292,6 +301,10 @@ class Task:
         demos = demonstrate(self.environment, env, self.kind, rows, cfg, rng, max_steps=self.max_steps,
                             act_dim=self.act_dim)
         env.close()
+        while len(_DEMOS) >= _DEMOS_KEPT:
+            _DEMOS.pop(next(iter(_DEMOS)))
+        _DEMOS[key] = Demos(demos.obs.copy(), demos.lengths.copy(), demos.instruction_indices.copy(),
+                            demos.actions.copy())
         return demos
 
     # -- identity -----------------------------------------------------------------------

@@ -120,3 +120,12 @@ def test_rollout_and_demo_errors():
         task.demonstrate(0)
     with pytest.raises(TypeError, match="demos_per_instruction"):
         task.demonstrate(2.5)
+
+
+def test_repeated_demonstrations_are_copies_of_one_draw():
+    task = make_task("masspoint-traj")
+    a = task.demonstrate(2, seed=7)
+    a.obs[:] = 0.0  # a caller's change never reaches the next caller
+    b, c = task.demonstrate(2, seed=7), task.demonstrate(2, seed=8)
+    assert not np.array_equal(b.obs, a.obs) and not np.array_equal(b.obs, c.obs)
+    np.testing.assert_array_equal(b.obs, make_task("masspoint-traj").demonstrate(2, seed=7).obs)

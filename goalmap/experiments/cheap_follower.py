@@ -47,11 +47,10 @@ class CheapFollowerConfig:
 
 def follower_config(method: str, profile: str):
     """The follower's settings of variant ``method`` on ``profile``."""
-    from goalmap.follower import FollowerConfig
-    from goalmap.profiles import get_profile
+    from goalmap.experiments.definitions import follower_config as profile_config
 
     _, distance, autoencoder = VARIANTS[method]
-    base = FollowerConfig(encoders=get_profile(profile).encoders)
+    base = profile_config(profile)
     encoders = {**base.encoders, "gru-autoencoder": {**base.encoders.get("gru-autoencoder", {}), **autoencoder}}
     return replace(base, distance=replace(base.distance, **distance), encoders=encoders)
 

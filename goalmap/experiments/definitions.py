@@ -18,8 +18,9 @@ task's instructions of its metric, ``steps`` the experiment's x axis:
 - **E4 noise-ablation**: ours only, GEP budget, for each ``sigma``.
 
 Ours uses the follower's defaults (``FollowerConfig``) except for its
-encoders' settings, which come from the profile (``Profile.encoders``):
-fewer epochs of ``f_traj``'s training on ``quick``.
+encoders' and ``Dist_phi``'s training settings, which come from the profile
+(``Profile.encoders``, ``Profile.distance``; :func:`follower_config`): fewer
+epochs of ``f_traj`` and shorter fits of ``Dist_phi`` on ``quick``.
 
 Each experiment is registered as one record (:mod:`goalmap.experiments.registry`)
 at the end of this module.
@@ -92,12 +93,24 @@ class NoiseAblationConfig:
 
 # -- the run functions ------------------------------------------------------------------
 
-def follower(profile: str):
-    """A new follower with the profile's settings (the quick profile trains ``f_traj`` for fewer epochs)."""
-    from goalmap.follower import FollowerConfig, InstructionFollower
+def follower_config(profile: str, **fields):
+    """The follower's settings on ``profile``: its encoders' and ``Dist_phi``'s (shorter fits on ``quick``).
+
+    On the full profile they are :class:`~goalmap.follower.FollowerConfig`'s defaults; ``fields`` set others.
+    """
+    from goalmap.distance import DistanceConfig
+    from goalmap.follower import FollowerConfig
     from goalmap.profiles import get_profile
 
-    return InstructionFollower(FollowerConfig(encoders=get_profile(profile).encoders))
+    p = get_profile(profile)
+    return FollowerConfig(encoders=p.encoders, distance=DistanceConfig(**p.distance), **fields)
+
+
+def follower(profile: str):
+    """A new follower with the profile's settings (:func:`follower_config`)."""
+    from goalmap.follower import InstructionFollower
+
+    return InstructionFollower(follower_config(profile))
 
 
 def _follower_curve(task, buffer, demos, grid, seed, profile, *, config=None, warm: bool = False, extra=None):
@@ -237,15 +250,13 @@ def method_settings(task_name: str, method: str, profile: str) -> dict:
     from goalmap.baselines.bc import BCConfig
     from goalmap.baselines.ppo import PPOConfig
     from goalmap.exploration import GEPConfig
-    from goalmap.profiles import get_profile
 
     task = make_task(task_name)
     out = {"task": task.identity(),
            "demonstrator": {**asdict(task.demo_config), **task.environment.demonstrator_settings}}
     if method.startswith("ours"):
-        from goalmap.follower import FollowerConfig
 
-        out["follower"] = FollowerConfig(encoders=get_profile(profile).encoders).resolved(task)
+        out["follower"] = follower_config(profile).resolved(task)
         out["exploration"] = asdict(GEPConfig())
     elif method == "ppo":
         out["ppo"] = PPOConfig.for_task(task).to_dict()

@@ -27,7 +27,7 @@ either task).
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
@@ -55,11 +55,10 @@ class TrajectoryGoalsConfig:
 
 
 def _follower_config(method: str, profile: str):
-    from goalmap.follower import FollowerConfig
-    from goalmap.profiles import get_profile
+    from goalmap.experiments.definitions import follower_config
 
     fields, _ = VARIANTS[method]
-    return replace(FollowerConfig(encoders=get_profile(profile).encoders), **fields)
+    return follower_config(profile, **fields)
 
 
 def variant_settings(task_name: str, method: str, profile: str) -> dict:
