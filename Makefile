@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed-$(shell cat pyproject.toml constraints.txt | cksum |
 export MUJOCO_GL ?= egl
 export OMP_NUM_THREADS ?= 1
 
-.PHONY: setup test test-fast book notebooks lab bench clean
+.PHONY: setup test test-fast book notebooks lab browser browse bench clean
 
 setup: $(STAMP)
 
@@ -26,7 +26,7 @@ notebooks: $(STAMP)
 
 # The whole suite: unit tests, slow learning tests, and every notebook run by nbval
 # on the quick profile, one worker process per core (the cells of a notebook stay on one worker, in order).
-test: notebooks
+test: notebooks browser
 	GOALMAP_PROFILE=quick $(BIN)/python -m pytest tests notebooks/*.ipynb --nbval-lax -p no:cacheprovider \
 		-n auto --dist loadgroup
 
@@ -44,6 +44,16 @@ book: $(STAMP)
 lab: $(STAMP)
 	$(BIN)/python -m pip install --quiet -c constraints.txt -e '.[lab]'
 	$(BIN)/jupyter lab notebooks/
+
+# Debian's Chromium for the browser check of the book (Playwright drives it; its own browser download
+# is not used). Installed once, when missing.
+browser: $(STAMP)
+	@command -v chromium >/dev/null || command -v chromium-browser >/dev/null || \
+		(apt-get update -qq && apt-get install -y -qq chromium >/dev/null)
+
+# Read the built book in Chromium at 1280 and 390 px (screenshots in _build/screenshots).
+browse: browser
+	$(BIN)/python .ci/browse_book.py _build/html
 
 bench: $(STAMP)
 	for b in benchmarks/*.py; do $(BIN)/python $$b; done

@@ -2,7 +2,7 @@ title: "goalmap: from human instructions to robot policies"
 author: The goalmap authors
 copyright: "2026"
 only_build_toc_files: true
-exclude_patterns: ["_build", ".venv", ".pytest_cache", "**/.pytest_cache", "**.ipynb", "**/.ipynb_checkpoints", "README.md", "results/**", "benchmarks/**", "tests/**"]
+exclude_patterns: ["_build", ".venv", ".pytest_cache", "**/.pytest_cache", "**.ipynb", "**/.ipynb_checkpoints", "README.md", "book/_ext/**", "results/**", "benchmarks/**", "tests/**"]
 
 execute:
   execute_notebooks: force
@@ -30,6 +30,8 @@ html:
   use_edit_page_button: false
 
 sphinx:
+  local_extensions:
+    no_thebe: book/_ext  # no Thebe scripts (no live-code button; they log an error on every page)
   extra_extensions:
     - sphinx-mathjax-offline  # MathJax from the book's own _static, no CDN: math renders offline
   config:

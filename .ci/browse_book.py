@@ -61,7 +61,7 @@ async () => {
   const root = document.scrollingElement || document.documentElement;
   if (root.scrollWidth > window.innerWidth + 1) {
     const right = window.innerWidth;
-    const wide = [...main.querySelectorAll("table, .math, img, pre, figure")].filter(e => {
+    const wide = [...main.querySelectorAll("table, .math, img, pre, figure, code")].filter(e => {
       const r = e.getBoundingClientRect();
       if (r.right <= right + 1) return false;
       for (let p = e.parentElement; p && p !== document.body; p = p.parentElement) {
