@@ -61,7 +61,7 @@ def run_demo_efficiency(task_name: str, method: str, seed: int, profile: str, cf
 
 
 DEMO_EFFICIENCY = register_experiment(Experiment(
-    name="demo-efficiency", label="D1", title="Demonstration efficiency", paper="ours (paper Fig. 2's BC claim)",
+    name="demo-efficiency", label="D1", title="Demonstration efficiency", paper="ours",
     x_label="demonstration steps (ours: a fixed GEP budget; BC: E1's curve)",
     units={"ours": "demonstration steps"},
     configs={"quick": DemoEfficiencyConfig(explore_steps=2_000, demos=(1, 3)), "full": DemoEfficiencyConfig()},
