@@ -204,14 +204,15 @@ def badge(verdict: str) -> str:
 
 
 def headline_markdown(results_dir, verdicts_: list | None = None) -> str:
-    """The page's headline: each claim, the paper's sentence, what we measured, and the verdict as a badge."""
+    """The page's headline: each claim's verdict as a badge, the claim, what we measured, the paper's sentence."""
     rows = []
     for v in verdicts_ or verdicts(results_dir):
         measured = f"{v.tally()} of {len(v.counted)} checks" if v.counted else "no complete results"
         if v.missing:
             measured += f"; not yet measured on {', '.join(v.missing)}"
-        rows.append([f"**({v.number})** {v.claim}", f"*{v.sentence}*", measured, badge(v.verdict)])
-    return markdown_table(["claim", "the paper says", "measured", "verdict"], rows)
+        rows.append([badge(v.verdict), f"**({v.number})** {v.claim}", measured, f"*{v.sentence}*"])
+    # the verdict first: on a narrow screen the table scrolls, and the verdict stays in view
+    return markdown_table(["verdict", "claim", "measured", "the paper says"], rows)
 
 
 def page_numbers(summary_: dict) -> dict:
