@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from goalmap.encoders import _check_trajectories, register_encoder
+from goalmap.encoders import GoalEncoder, _check_trajectories, register_encoder
 from goalmap.metrics import final_obs, traj_score
 
 __all__ = ["KeyPointEncoder", "key_points", "keypoint_distances"]
@@ -65,21 +65,14 @@ def keypoint_distances(demos, trajectories, chunk: int = 8) -> np.ndarray:
 
 
 @register_encoder
-class KeyPointEncoder:
-    """``f(tau) = (via point, end)``, compared by :func:`keypoint_distances` (ours; see the module docstring)."""
+class KeyPointEncoder(GoalEncoder):
+    """``f(tau) = (via point, end)``, compared by :func:`keypoint_distances` (ours; see the module docstring).
+
+    Nothing to learn, as :class:`~goalmap.encoders.GoalEncoder` (whose ``fit``, ``state`` and
+    ``from_state`` it keeps); only the representation and the comparison differ.
+    """
 
     name = "key-points"
-    Config = None
-
-    def __init__(self, obs_dim: int = 2):
-        self.obs_dim = int(obs_dim)
-
-    @classmethod
-    def fit(cls, trajectories, bounds=None, *, config=None, seed: int = 0, progress: bool = False):
-        """Nothing to learn: the encoder of ``trajectories``' observations."""
-        if config is not None:
-            raise ValueError(f"encoder {cls.name!r} has no settings, got config={config!r}")
-        return cls(_check_trajectories(trajectories).obs.shape[2])
 
     @property
     def latent_dim(self) -> int:
@@ -96,16 +89,3 @@ class KeyPointEncoder:
     def pair_distances(self, demos, trajectories) -> np.ndarray:
         """What ``Dist_phi`` regresses for (demonstration, buffer entry) pairs: :func:`keypoint_distances`."""
         return keypoint_distances(demos, trajectories)
-
-    def state(self) -> dict:
-        """JSON-ready description (there is nothing to learn)."""
-        return {"name": self.name, "obs_dim": self.obs_dim}
-
-    def weights(self) -> None:
-        """Nothing learnt, nothing to save."""
-        return None
-
-    @classmethod
-    def from_state(cls, state: dict, weights=None) -> "KeyPointEncoder":
-        """The inverse of :meth:`state`."""
-        return cls(int(state["obs_dim"]))

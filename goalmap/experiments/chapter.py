@@ -6,6 +6,7 @@ Every function takes the experiment's name and returns what the cell shows:
 - :func:`full_figure`: the figure of the committed full-profile results (or, while some are
   missing, the table of what is there);
 - :func:`steps_table`: steps to the success threshold of every task and method;
+- :func:`glue_results`: the numbers the prose cites, glued from ``results/summary.json``;
 - :func:`quick_run`, :func:`quick_table`: on the quick profile, the experiment run live (its figure, its table).
 
 Figures are written under the project's ``_build/figures/``, wherever the
@@ -49,6 +50,21 @@ def full_figure(name: str):
 def steps_table(name: str) -> Markdown:
     """Steps to the threshold of every (task, method) of ``name``'s full results, as Markdown."""
     return Markdown(report.steps_markdown(RESULTS, name))
+
+
+def glue_results() -> dict:
+    """Glue every number the results pages' prose cites (:func:`report.page_numbers` of ``results/summary.json``).
+
+    Returns them, by glue name; the prose cites them as ``{glue:text}`name```.
+    """
+    import json
+
+    from myst_nb import glue
+
+    numbers = report.page_numbers(json.loads((RESULTS / report.SUMMARY_FILE).read_text()))
+    for key, value in numbers.items():
+        glue(key, value, display=False)
+    return numbers
 
 
 def quick_run(name: str):
