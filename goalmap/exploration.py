@@ -50,6 +50,7 @@ from goalmap.boxes import as_bounds
 from goalmap.buffer import Buffer
 from goalmap.checks import check_bool, check_number
 from goalmap.checks import check_int as _check_int
+from goalmap.goal_spaces import point_features
 from goalmap.timing import phase
 
 METHODS = ("gep", "random")
@@ -79,6 +80,11 @@ class GEPConfig:
     goals taken from the ``focus_goals`` given to :func:`explore` (the demonstrations' goals) instead
     of uniformly from the goal bounds, steering exploration towards what the instructions need. 0:
     the uniform GEP of the paper's section 3.3.1."""
+    focus_points: int = 0
+    """How a focus target is matched (ours): 0, by the task's goal (``focus_goals`` are goals); ``K > 0``,
+    by ``K`` points of the trajectory equally spaced in time (``focus_goals`` are
+    :func:`goalmap.goal_spaces.point_features` of the demonstrations, ``(m, 2K)``): the controller
+    perturbed is the stored one whose trajectory is most like a demonstration's, whatever its goal."""
 
     def __post_init__(self):
         _check_int(self.n_bootstrap, "n_bootstrap", 1)
@@ -93,6 +99,21 @@ class GEPConfig:
         check_bool(self.clip, "clip")
         if not 0.0 <= check_number(self.focus_fraction, "focus_fraction") <= 1.0:
             raise ValueError(f"focus_fraction must lie in [0, 1], got {self.focus_fraction}")
+        _check_int(self.focus_points, "focus_points", 0)
+
+    def to_dict(self) -> dict:
+        """The settings as a JSON-ready dict, as a run records them: ``focus_points`` only when used
+        (it came later; runs without it keep the ids they had)."""
+        out = asdict(self)
+        if not out["focus_points"]:
+            del out["focus_points"]
+        return out
+
+
+def _nearest_rows(points: np.ndarray, queries: np.ndarray) -> np.ndarray:
+    """Index of the row of ``points`` nearest (Euclidean) each row of ``queries`` (first on ties)."""
+    d2 = (points**2).sum(axis=1)[None, :] - 2.0 * queries @ points.T
+    return d2.argmin(axis=1)
 
 
 def _fit_prefix(lengths: np.ndarray, remaining: int) -> int:
@@ -117,6 +138,7 @@ def _run(task, budget_steps, config: GEPConfig, seed, method: str, progress: boo
     buffer = Buffer(task.name, np.zeros((0, task.goal_dim)), np.zeros((0, P)),
                     np.zeros((0, task.max_steps + 1, 2), np.float32), np.zeros(0, np.int64), 0, record)
     low_g, high_g = (np.asarray(b, dtype=np.float64) for b in task.goal_bounds)
+    shapes = []  # point features of the stored trajectories, when focus targets are matched by shape
     bar = tqdm(total=budget_steps, disable=not progress, unit="step", desc=f"{method} {task.name}")
 
     def run_round(candidates) -> bool:
@@ -126,6 +148,8 @@ def _run(task, budget_steps, config: GEPConfig, seed, method: str, progress: boo
         if n_fit < len(candidates):
             traj = traj.subset(slice(0, n_fit))
         buffer.add(task.goals(traj), candidates[:n_fit], traj)  # lines 4 and 11: store (g(tau), theta, tau)
+        if config.focus_points:
+            shapes.append(point_features(traj, config.focus_points))
         bar.update(int(traj.lengths.sum()))
         return n_fit == len(candidates)
 
@@ -143,10 +167,17 @@ def _run(task, budget_steps, config: GEPConfig, seed, method: str, progress: boo
         n_focus = int(round(config.focus_fraction * B)) if focus_goals is not None else 0
         while True:
             goals = rng.uniform(low_g, high_g, size=(B, task.goal_dim))  # line 7: g ~ U(goal bounds)
+            shape_targets = None
             if n_focus:  # concurrent training: some goals at what the instructions need
-                goals[:n_focus] = focus_goals[rng.integers(len(focus_goals), size=n_focus)]
+                chosen = focus_goals[rng.integers(len(focus_goals), size=n_focus)]
+                if config.focus_points:
+                    shape_targets = chosen
+                else:
+                    goals[:n_focus] = chosen
             _, idx = buffer.nearest(goals, k=min(config.k, len(buffer)))  # line 8: nearest buffer goal
             pick = idx[:, 0] if idx.shape[1] == 1 else idx[np.arange(B), rng.integers(idx.shape[1], size=B)]
+            if shape_targets is not None:  # the focus targets are shapes: the most alike trajectory
+                pick[:n_focus] = _nearest_rows(np.concatenate(shapes), shape_targets)
             candidates = buffer.params[pick] + rng.normal(0.0, config.noise, size=(B, P))  # line 9: + N(0, sigma^2 I)
             if config.clip:
                 np.clip(candidates, config.param_low, config.param_high, out=candidates)
@@ -179,8 +210,9 @@ def explore(task, budget_steps: int, *, noise: float | None = None, seed: int = 
         config = replace(config, noise=noise)
     if focus_goals is not None:
         focus_goals = np.asarray(focus_goals, dtype=np.float64)
-        if focus_goals.ndim != 2 or focus_goals.shape[1] != task.goal_dim or len(focus_goals) == 0:
-            raise ValueError(f"focus_goals must have shape (m, {task.goal_dim}) with m >= 1, got {focus_goals.shape}")
+        dim = 2 * config.focus_points if config.focus_points else task.goal_dim
+        if focus_goals.ndim != 2 or focus_goals.shape[1] != dim or len(focus_goals) == 0:
+            raise ValueError(f"focus_goals must have shape (m, {dim}) with m >= 1, got {focus_goals.shape}")
         if not np.all(np.isfinite(focus_goals)):
             raise ValueError("focus_goals must be finite")
     elif config.focus_fraction > 0:

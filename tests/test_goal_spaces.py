@@ -81,6 +81,28 @@ def test_focused_exploration():
         GEPConfig(focus_fraction=1.5)
 
 
+def test_focus_by_shape_brings_the_buffer_nearer_the_demonstrations():
+    from goalmap.goal_spaces import point_features
+
+    task = goalmap.make_task("reacher-traj")
+    demos = task.demonstrate(2, seed=0)
+    shapes = point_features(demos.trajectories(), 8)
+    cfg = GEPConfig(focus_fraction=0.5, focus_points=8)
+    plain = explore(task, 6_000, seed=0)
+    focused, short = (explore(task, b, seed=0, config=cfg, focus_goals=shapes) for b in (6_000, 3_000))
+
+    def gap(buffer):  # mean over demonstrations of the distance to the most alike stored trajectory
+        f = point_features(buffer.trajectories(), 8)
+        return np.mean([np.linalg.norm(f - s, axis=1).min() for s in shapes])
+
+    assert gap(focused) < 0.9 * gap(plain)  # measured: 0.089 against 0.106
+    assert np.array_equal(focused.head(3_000).params, short.params)  # still the head of a longer run
+    with pytest.raises(ValueError, match=r"focus_goals must have shape \(m, 16\)"):
+        explore(task, 1_000, config=cfg, focus_goals=task.goals(demos))
+    with pytest.raises(ValueError, match="focus_points"):
+        GEPConfig(focus_points=-1)
+
+
 @pytest.mark.parametrize("method", ["ours-latent-focus"])
 def test_a_trajectory_goals_run_records_the_oracle_below_the_follower(method):
     from goalmap.experiments import execute, plan_runs

@@ -64,7 +64,7 @@ def variant_settings(task_name: str, method: str, profile: str) -> dict:
            "demonstrator": {**asdict(task.demo_config), **task.environment.demonstrator_settings},
            "follower": follower_config(method, profile).resolved(task),
            "warm_start": VARIANTS[method][0],
-           "exploration": asdict(GEPConfig())}
+           "exploration": GEPConfig().to_dict()}
     return json.loads(json.dumps(out))
 
 

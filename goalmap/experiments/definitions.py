@@ -257,7 +257,7 @@ def method_settings(task_name: str, method: str, profile: str) -> dict:
     if method.startswith("ours"):
 
         out["follower"] = follower_config(profile).resolved(task)
-        out["exploration"] = asdict(GEPConfig())
+        out["exploration"] = GEPConfig().to_dict()
     elif method == "ppo":
         out["ppo"] = PPOConfig.for_task(task).to_dict()
     elif method == "bc":

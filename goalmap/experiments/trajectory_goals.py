@@ -12,7 +12,10 @@ records the oracle at every budget:
 - ``ours-latent-cem``: the same, searched by CEM in the latent box, GSP by the nearest latent;
 - ``ours-points``: 8 points of the trajectory equally spaced in time (a control), by enumeration;
 - ``ours-latent-focus``: ``ours-latent`` on a buffer whose GEP drew 20% of its goals at the
-  demonstrations' goals (concurrent training, paper section 3.1).
+  demonstrations' goals (concurrent training, paper section 3.1);
+- ``ours-latent-shapefocus`` (added after the first runs, judged by the same rule): ``ours-latent``
+  on a buffer whose GEP perturbed, for half of its candidates, the stored controller whose trajectory
+  is most like a demonstration (8 points equally spaced in time; ``GEPConfig.focus_points``).
 
 The rule that picks the new default, written before the runs: the lowest
 mean score over both trajectory tasks at 100k steps, averaged over the
@@ -34,14 +37,21 @@ import numpy as np
 from goalmap.experiments.registry import Experiment, register_experiment
 from goalmap.tasks import make_task
 
-#: The variants: method name -> (FollowerConfig fields, GEP focus fraction).
+#: The variants: method name -> (FollowerConfig fields, GEPConfig fields).
 VARIANTS = {
-    "ours": ({}, 0.0),
-    "ours-latent": ({"goal_space": "latent", "search": "enumerate"}, 0.0),
-    "ours-latent-cem": ({"goal_space": "latent", "search": "cem"}, 0.0),
-    "ours-points": ({"goal_space": "points", "search": "enumerate"}, 0.0),
-    "ours-latent-focus": ({"goal_space": "latent", "search": "enumerate"}, 0.2),
+    "ours": ({}, {}),
+    "ours-latent": ({"goal_space": "latent", "search": "enumerate"}, {}),
+    "ours-latent-cem": ({"goal_space": "latent", "search": "cem"}, {}),
+    "ours-points": ({"goal_space": "points", "search": "enumerate"}, {}),
+    "ours-latent-focus": ({"goal_space": "latent", "search": "enumerate"}, {"focus_fraction": 0.2}),
+    "ours-latent-shapefocus": ({"goal_space": "latent", "search": "enumerate"},
+                               {"focus_fraction": 0.5, "focus_points": 8}),
 }
+
+
+def focused(method: str) -> bool:
+    """Whether the variant ``method``'s GEP is steered towards the demonstrations."""
+    return VARIANTS[method][1].get("focus_fraction", 0.0) > 0
 
 
 @dataclass(frozen=True)
@@ -69,7 +79,7 @@ def variant_settings(task_name: str, method: str, profile: str) -> dict:
     out = {"task": task.identity(),
            "demonstrator": {**asdict(task.demo_config), **task.environment.demonstrator_settings},
            "follower": _follower_config(method, profile).resolved(task),
-           "exploration": asdict(GEPConfig(focus_fraction=VARIANTS[method][1]))}
+           "exploration": GEPConfig(**VARIANTS[method][1]).to_dict()}
     return json.loads(json.dumps(out))
 
 
@@ -83,9 +93,13 @@ def run_trajectory_goals(task_name: str, method: str, seed: int, profile: str, c
         raise ValueError(f"method must be one of {tuple(VARIANTS)}, got {method!r}")
     task = make_task(task_name)
     demos = task.demonstrate(cfg.demos_per_instruction, seed)
-    focus = VARIANTS[method][1]
-    buffer = explore(task, max(cfg.grid), seed=seed, config=GEPConfig(focus_fraction=focus),
-                     focus_goals=task.goals(demos) if focus else None)
+    from goalmap.goal_spaces import point_features
+
+    gep = GEPConfig(**VARIANTS[method][1])
+    focus = None
+    if gep.focus_fraction:
+        focus = point_features(demos.trajectories(), gep.focus_points) if gep.focus_points else task.goals(demos)
+    buffer = explore(task, max(cfg.grid), seed=seed, config=gep, focus_goals=focus)
     def oracle(head):  # the best entry of this buffer, by the metric
         best = buffer_scores(task, head).min(axis=1)
         return {"oracle": float(best.mean()), "oracle_success": float(task.success(best).mean()),
@@ -133,7 +147,7 @@ def variant_table(records: list, budgets=(10_000, 100_000, 200_000)) -> list[dic
     rows = []
     for task in sorted({r["task"] for r in records}):
         mine = [r for r in records if r["task"] == task]
-        uniform = {r["seed"]: r for r in mine if VARIANTS[r["method"]][1] == 0}
+        uniform = {r["seed"]: r for r in mine if not focused(r["method"])}
         groups = [(m, [r for r in mine if r["method"] == m]) for m in VARIANTS]
         groups.append(("oracle", list(uniform.values())))
         for method, recs in groups:
@@ -168,7 +182,8 @@ def variant_markdown(records: list, budgets=(10_000, 100_000, 200_000)) -> str:
 
 
 #: Tie-breaking of :func:`pick_default`: cheaper first (no focus before focus, enumeration before CEM).
-CHEAPER_FIRST = ("ours-latent", "ours-points", "ours", "ours-latent-cem", "ours-latent-focus")
+CHEAPER_FIRST = ("ours-latent", "ours-points", "ours", "ours-latent-cem", "ours-latent-focus",
+                 "ours-latent-shapefocus")
 TIE = 0.005
 """Variants whose mean score is within this of the best are tied."""
 

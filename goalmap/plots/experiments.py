@@ -8,6 +8,8 @@ and axis labels come from the experiment's record
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 
 from goalmap.experiments.registry import get_experiment
@@ -128,16 +130,21 @@ def draw_oracle(ax, records):
     """The oracle of T1 ``records`` of one task (the best buffer entry per instruction, mean over seeds).
 
     The variants that explore alike share a buffer and so an oracle: one line
-    for the uniform GEP's buffer (black) and one for the focused GEP's (grey,
-    dotted), where there are such records.
+    for the uniform GEP's buffer (black, dash-dot) and one per focused GEP
+    (grey, dotted and dashed), where there are such records.
     """
     from goalmap.experiments.trajectory_goals import VARIANTS, oracle_curve
 
-    for focused, style, label in ((False, dict(color="k", ls="-."), "oracle"),
-                                  (True, dict(color="0.5", ls=":"), "oracle, focused GEP")):
-        mine = [r for r in records if (VARIANTS.get(r["method"], ({}, 0.0))[1] > 0) == focused]
-        if not mine:
-            continue
+    groups = {}
+    for r in records:
+        if r["method"] in VARIANTS:
+            groups.setdefault(json.dumps(VARIANTS[r["method"]][1], sort_keys=True), []).append(r)
+    styles = iter([dict(color="0.5", ls=":"), dict(color="0.35", ls="--")])
+    for key, mine in sorted(groups.items(), key=lambda kv: (kv[0] != "{}", kv[0])):
+        if key == "{}":
+            style, label = dict(color="k", ls="-."), "oracle"
+        else:
+            style, label = next(styles), "oracle, " + method_label(mine[0]["method"]).removeprefix("ours, latent h, ")
         seeds = {r["seed"]: r for r in mine}  # one buffer per seed
         c = oracle_curve(list(seeds.values()))
         ax.plot(c["x"], c["mean"], lw=1.4, label=f"{label} (n={len(seeds)})", gid="oracle", **style)

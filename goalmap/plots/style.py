@@ -18,7 +18,7 @@ METHOD_COLORS = {
 VARIANT_COLORS = {"ours-sigma0.01": "#9ecae1", "ours-sigma0.1": "#1f77b4", "ours-sigma0.5": "#08306b",
                   # the goal spaces of experiment T1 (goalmap.experiments.trajectory_goals)
                   "ours-latent": "#17becf", "ours-latent-cem": "#9467bd", "ours-points": "#8c564b",
-                  "ours-latent-focus": "#e377c2",
+                  "ours-latent-focus": "#e377c2", "ours-latent-shapefocus": "#7b4173",
                   # the cheaper fits of experiment C1 (goalmap.experiments.cheap_follower)
                   "ours-warm": "#bcbd22", "ours-warm-short": "#ff9896",
                   # PPO with several environments side by side (experiment C2)
@@ -28,6 +28,7 @@ VARIANT_COLORS = {"ours-sigma0.01": "#9ecae1", "ours-sigma0.1": "#1f77b4", "ours
 METHOD_LABELS = {"ours": "ours", "ppo": "PPO", "bc": "BC", "random": "random",
                  "ours-latent": "ours, latent h", "ours-latent-cem": "ours, latent h, CEM",
                  "ours-points": "ours, 8 points", "ours-latent-focus": "ours, latent h, focused GEP",
+                 "ours-latent-shapefocus": "ours, latent h, GEP focused by shape",
                  "ours-warm": "ours, warm starts", "ours-warm-short": "ours, warm starts, shorter fits",
                  "ppo-8envs": "PPO, 8 environments"}
 
