@@ -215,6 +215,9 @@ def add_experiment_parser(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--dry-run", action="store_true",
                    help="print the runs the sweep would do and their estimated cost, and run nothing")
+    p.add_argument("--no-fit-cache", action="store_true",
+                   help="fit everything, sharing no fit between runs (default: runs share their fits through "
+                        "RESULTS/.fit-cache; a shared fit is the same fit, bit for bit)")
 
 
 def plan_all(name: str, profile: str, *, tasks=None, methods=None, seeds=None) -> list:
@@ -251,7 +254,8 @@ def run_experiment(args, out=None) -> int:
         return 0
     check_output_dir(Path(args.results), "--results")
     weights = {c.run.run_id: c.seconds for c in costs}
-    paths = run_sweep(runs, execute, results_dir=args.results, jobs=jobs, progress=not args.quiet, weights=weights)
+    paths = run_sweep(runs, execute, results_dir=args.results, jobs=jobs, progress=not args.quiet, weights=weights,
+                      cache=not args.no_fit_cache)
     records = [load_results_file(p) for p in paths]
     for name in dict.fromkeys(r["experiment"] for r in records):
         if args.name == "all":

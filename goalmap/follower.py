@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from goalmap import gsp
+from goalmap import fit_cache, gsp
 from goalmap.buffer import Buffer
 from goalmap.cem import CEMResult, cem
 from goalmap.checks import check_choice, check_seed
@@ -207,8 +207,13 @@ class InstructionFollower:
         init = {}
         if warm_start is not None and "init" in inspect.signature(cls.fit).parameters:
             init = {"init": warm_start.encoder}
-        self.encoder = cls.fit(buffer.trajectories(), task.obs_bounds, config=self.config.encoder_config(name),
-                               seed=seed, progress=self.progress, **init)
+        trajectories, enc_config = buffer.trajectories(), self.config.encoder_config(name)
+
+        def fit():
+            return cls.fit(trajectories, task.obs_bounds, config=enc_config, seed=seed, progress=self.progress, **init)
+
+        self.encoder = fit() if init else fit_cache.encoder_fit(cls, trajectories, task.obs_bounds,
+                                                                  config=enc_config, seed=seed, fit=fit)
         self.buffer = buffer
         self.space = GoalSpace.of(self.config.goal_space, task=task, buffer=buffer, encoder=self.encoder,
                                   points=self.config.goal_points)

@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[1] / "goalmap"
 LAYERS = [
     ("data types and utilities", {"goalmap.checks", "goalmap.io", "goalmap.boxes", "goalmap.tables",
                                   "goalmap.metrics", "goalmap.trajectories", "goalmap.policies",
-                                  "goalmap.threads", "goalmap.timing", "goalmap.version"}),
+                                  "goalmap.threads", "goalmap.timing", "goalmap.version", "goalmap.fit_cache"}),
     ("environments", {"goalmap.envs", "goalmap.envs."}),
     ("demonstrators", {"goalmap.demonstrators"}),
     ("tasks", {"goalmap.tasks"}),

@@ -119,18 +119,31 @@ def _follower_curve(task, buffer, demos, grid, seed, profile, *, config=None, wa
     ``config``: the follower's settings (default: the profile's); ``warm``: each fit starts from the
     previous budget's (experiment C1); ``extra(head)``: more fields for each point (T1's oracle).
     """
+    from goalmap import fit_cache
     from goalmap.follower import InstructionFollower
 
+    config = follower(profile).config if config is None else config
+    demo_tr = demos.trajectories()
+    demo_key = fit_cache.digest(demo_tr.obs, demo_tr.lengths, np.asarray(demos.instruction_indices))
     out, prev = [], None
     for b in grid:
         head = buffer.head(b)
-        f = (follower(profile) if config is None else InstructionFollower(config)).fit(
-            task, head, demos, seed=seed, warm_start=prev if warm else None)
-        scores = f.evaluate(task, seed=seed)
-        out.append({"steps": int(b), "steps_spent": int(head.steps), "score": float(scores.mean()),
-                    "success": float(task.success(scores).mean()), "scores": scores.tolist(),
-                    **(extra(head) if extra else {})})
-        prev = f
+
+        def fit_and_follow():
+            nonlocal prev
+            f = InstructionFollower(config).fit(task, head, demos, seed=seed, warm_start=prev if warm else None)
+            scores = f.evaluate(task, seed=seed)
+            prev = f
+            return {"steps": int(b), "steps_spent": int(head.steps), "score": float(scores.mean()),
+                    "success": float(task.success(scores).mean()), "scores": scores.tolist()}
+
+        if warm:  # a warm fit depends on the previous one: never cached
+            point = fit_and_follow()
+        else:  # the same fit, on the same bytes, is done once per sweep (goalmap.fit_cache)
+            point = fit_cache.point({"task": task.identity(), "follower": config.resolved(task), "seed": int(seed),
+                                     "buffer": fit_cache.digest(head.params, head.obs, head.lengths),
+                                     "demos": demo_key}, fit_and_follow)
+        out.append({**point, **(extra(head) if extra else {})})
     return out
 
 

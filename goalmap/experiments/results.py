@@ -27,14 +27,17 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
+from goalmap.version import code_hash  # re-exported: which code made a result
+
 #: Keys every results file holds (the schema checked by :func:`validate_result`).
 RESULT_KEYS = {
     "experiment": str, "task": str, "method": str, "seed": int, "profile": str, "config": dict,
     "curve": list, "goalmap_version": str, "wall_time_s": float, "run_id": str,
 }
 #: Keys a results file may hold besides (results made before provenance was recorded lack them).
-OPTIONAL_KEYS = {"provenance": dict, "settings": dict, "phases": dict}
-"""``phases``: seconds per phase of the run (:mod:`goalmap.timing`), where its wall time went."""
+OPTIONAL_KEYS = {"provenance": dict, "settings": dict, "phases": dict, "fit_cache": dict}
+"""``phases``: seconds per phase of the run (:mod:`goalmap.timing`), where its wall time went;
+``fit_cache``: the fits the run found done by an earlier run of its sweep (:mod:`goalmap.fit_cache`)."""
 
 
 @dataclass(frozen=True)
@@ -158,17 +161,6 @@ def load_results(results_dir, experiment: str | None = None) -> list[dict]:
 
 
 # -- provenance ---------------------------------------------------------------------------
-
-@lru_cache(maxsize=1)
-def code_hash() -> str:
-    """sha256 (12 hex digits) of the library's source files: which code made a result."""
-    root = Path(__file__).resolve().parents[1]
-    h = hashlib.sha256()
-    for p in sorted(root.rglob("*.py")):
-        h.update(str(p.relative_to(root)).encode())
-        h.update(p.read_bytes())
-    return h.hexdigest()[:12]
-
 
 @lru_cache(maxsize=1)
 def _git_commit() -> str | None:

@@ -14,6 +14,13 @@
   A claim whose owner has died (same host: its process is gone; another
   host: no refresh for :data:`STALE_AFTER` seconds) is taken over.
 - **No duplicates.** Runs are deduplicated by run id, with a warning.
+- **Shared fits.** The runs of a sweep share their fits through a
+  content-addressed cache in ``<results>/.fit-cache`` (:mod:`goalmap.fit_cache`):
+  a follower fitted on the same bytes with the same settings and seed by an
+  earlier run (Experiment 4's ``sigma = 0.1`` is Experiment 1's follower
+  again) is read back, bit for bit, not fitted again. A record's
+  ``fit_cache`` field counts the fits it found done; ``cache=False`` (the
+  command line's ``--no-fit-cache``) fits everything.
 """
 
 from __future__ import annotations
@@ -147,18 +154,27 @@ def _die_with(parent: int) -> None:
     threading.Thread(target=watch, daemon=True).start()
 
 
-def _execute(run: Run, fn: Callable[[Run], list], results_dir: str) -> str:
+#: Where a sweep keeps its shared fits (:mod:`goalmap.fit_cache`), inside its results folder.
+FIT_CACHE = ".fit-cache"
+
+
+def _execute(run: Run, fn: Callable[[Run], list], results_dir: str, cache: bool = True) -> str:
+    from goalmap import fit_cache
     from goalmap.version import __version__
 
     timing.reset()
+    before = dict(fit_cache.STATS)
     t0 = time.perf_counter()
-    curve = fn(run)
+    with fit_cache.using(Path(results_dir) / FIT_CACHE if cache else None):
+        curve = fn(run)
     wall = time.perf_counter() - t0
+    used = {k: fit_cache.STATS[k] - before[k] for k in before}
     phases = {k: round(v, 3) for k, v in sorted(timing.totals().items())}
     phases["other"] = round(max(0.0, wall - sum(phases.values())), 3)
     record = {
         **asdict(run), "run_id": run.run_id, "curve": curve, "goalmap_version": __version__,
         "wall_time_s": wall, "phases": phases, "provenance": provenance(),
+        **({"fit_cache": used} if any(used.values()) else {}),
     }
     write_json_atomic(run.path(results_dir), validate_result(record))
     return run.run_id
@@ -192,7 +208,7 @@ def finished(run: Run, results_dir) -> bool:
 
 
 def run_sweep(runs: list[Run], fn: Callable[[Run], list], *, results_dir="results", jobs: int | None = None,
-              progress: bool = True, weights: dict | None = None) -> list[Path]:
+              progress: bool = True, weights: dict | None = None, cache: bool = True) -> list[Path]:
     """Execute every run of ``runs`` not yet finished, ``jobs`` at a time (see the module docstring).
 
     ``fn(run)`` returns the run's curve (a list of ``{"steps", "score", ...}``
@@ -201,7 +217,7 @@ def run_sweep(runs: list[Run], fn: Callable[[Run], list], *, results_dir="result
     ``weights`` (optional, ``{run_id: estimated seconds}``, see
     :mod:`goalmap.experiments.cost`) makes the progress bar count estimated
     seconds of compute, so that its time left weighs long runs as such.
-    Returns the paths of all the sweep's results, finished before or now.
+    ``cache``: share fits between runs (the module docstring). Returns the paths of all the sweep's results, finished before or now.
     """
     from tqdm import tqdm
 
@@ -248,12 +264,12 @@ def run_sweep(runs: list[Run], fn: Callable[[Run], list], *, results_dir="result
                     continue
                 if pool is None:
                     try:
-                        _execute(r, fn, str(results_dir))
+                        _execute(r, fn, str(results_dir), cache)
                     finally:
                         release(r, results_dir)
                     tick(r)
                 else:
-                    running[pool.submit(_execute, r, fn, str(results_dir))] = r
+                    running[pool.submit(_execute, r, fn, str(results_dir), cache)] = r
             if running:
                 done, _ = wait(list(running), timeout=POLL, return_when=FIRST_COMPLETED)
                 for fut in done:
