@@ -165,3 +165,34 @@ def test_a_changed_default_makes_new_runs(monkeypatch):
     monkeypatch.setitem(profiles.PROFILES, "full", full)
     with pytest.raises(ValueError, match="other settings"):
         execute(run)  # planned under other defaults than the code now has: refused
+
+
+def test_ppo_tuning_settings_and_rule():
+    from goalmap.baselines.ppo import PPOConfig
+    from goalmap.experiments.ppo_tuning import best_setting, ppo_config
+    from goalmap.tasks import make_task
+
+    task = make_task("reacher-goal")
+    base = PPOConfig.for_task(task)
+    assert ppo_config(task, "ppo") == base
+    assert ppo_config(task, "ppo-lr-x3").learning_rate == pytest.approx(3 * base.learning_rate)
+    quarter = ppo_config(task, "ppo-lr-x3-nsteps-div4")
+    assert quarter.n_steps == base.n_steps // 4 and quarter.batch_size <= quarter.n_steps
+    assert ppo_config(task, "ppo-ent0.01").ent_coef == 0.01
+    with pytest.raises(ValueError, match="method"):
+        ppo_config(task, "ppo-lr-x10")
+    runs = plan_runs("ppo-tuning", "full", tasks=["reacher-goal"])
+    assert sorted({r.seed for r in runs}) == [0, 1]  # the tuning sweep's own seeds
+
+    def rec(method, seed, s50, s100):
+        return {"task": "t", "method": method, "seed": seed,
+                "curve": [{"steps": 10_000, "score": 0.0}, {"steps": 50_000, "score": s50},
+                          {"steps": 100_000, "score": s100}]}
+
+    records = [rec("ppo", 0, 0.30, 0.20), rec("ppo", 1, 0.30, 0.20),
+               rec("ppo-lr-x3", 0, 0.10, 0.10), rec("ppo-lr-x3", 1, 0.12, 0.10),
+               rec("ppo-ent0.01", 0, 0.05, 0.16), rec("ppo-ent0.01", 1, 0.05, 0.16)]
+    picked = best_setting(records)["t"]
+    assert picked["best"] == "ppo-lr-x3"  # 0.105 against 0.105 for ppo-ent0.01: tied, the earlier one wins
+    assert picked["tied"] == ["ppo-lr-x3", "ppo-ent0.01"]
+    assert picked["scores"]["ppo"] == pytest.approx(0.25)

@@ -33,7 +33,7 @@ LAYERS = [
                      "goalmap.experiments.results", "goalmap.experiments.trajectory_goals",
                      "goalmap.experiments.cost", "goalmap.experiments.cheap_follower",
                      "goalmap.experiments.cheap_ppo", "goalmap.experiments.demo_efficiency",
-                     "goalmap.experiments.judging", "goalmap.experiments.claims"}),
+                     "goalmap.experiments.judging", "goalmap.experiments.claims", "goalmap.experiments.ppo_tuning"}),
     ("plots", {"goalmap.plots", "goalmap.plots."}),
     ("report, chapters and CLI", {"goalmap.experiments.report", "goalmap.experiments.chapter", "goalmap.cli",
                                   "goalmap", "goalmap.__main__"}),

@@ -50,6 +50,8 @@ class Experiment:
     settings: Callable | None = None
     """``settings(task_name, method, profile) -> dict``: every setting a run depends on besides the
     config (the task's layout, the method's hyperparameters), recorded and hashed into its run id."""
+    seeds: dict | None = None
+    """Its seeds per profile name where they are not the profile's (a tuning sweep runs fewer)."""
 
     def __post_init__(self):
         if not self.name or not isinstance(self.name, str):

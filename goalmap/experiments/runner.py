@@ -310,7 +310,9 @@ def plan_runs(name: str, profile: str, *, tasks=None, methods=None, seeds=None) 
     cfg = exp.config(profile)
     tasks = _unique(tasks or exp.task_names(), "task")
     methods = _unique(methods or exp.methods, "method")
-    seeds = _unique(get_profile(profile).seeds if seeds is None else seeds, "seed")
+    if seeds is None:
+        seeds = (exp.seeds or {}).get(profile, get_profile(profile).seeds)
+    seeds = _unique(seeds, "seed")
     for t in tasks:
         if t not in exp.task_names():
             raise ValueError(f"task must be one of {exp.task_names()}, got {t!r}")
