@@ -82,7 +82,7 @@ class Task:
     """An instruction-following task (see :func:`make_task`)."""
 
     def __init__(self, name, *, targets=None, waypoints=None, action_space="default",
-                 instruction_set="onehot", seed=None):
+                 instruction_set="onehot", seed=None, start_noise: float = 0.0):
         if not isinstance(name, str) or name not in task_names():
             raise ValueError(f"name must be one of {task_names()}, got {name!r}")
         self.name = name
@@ -97,6 +97,11 @@ class Task:
             self.env_kwargs["waypoints"] = waypoints
         elif waypoints is not None:
             raise ValueError(f"waypoints are only used by trajectory tasks, not {name!r}")
+        if isinstance(start_noise, bool) or not isinstance(start_noise, (int, float)) \
+                or not np.isfinite(start_noise) or start_noise < 0:
+            raise ValueError(f"start_noise must be a finite number >= 0, got {start_noise!r}")
+        if start_noise:
+            self.env_kwargs["start_noise"] = float(start_noise)
         probe = self.make_env().unwrapped  # validates the layout and the action space
         self.targets = probe.targets
         self.waypoints = probe.waypoints
@@ -173,6 +178,14 @@ class Task:
         """The same task and instructions in another action space (experiment E3)."""
         return Task(self.name, targets=self.targets, waypoints=self._waypoints_arg(),
                     action_space=action_space, instruction_set=self.instructions, seed=self.seed)
+
+    def with_start_noise(self, start_noise: float) -> "Task":
+        """The same task and instructions, started with uniform noise of half-width ``start_noise`` on the
+        arena's start (MassPoint: position and heading; Reacher: the joint angles). A rollout of it
+        needs a ``seed`` (the robust evaluation, :mod:`goalmap.experiments.robustness`)."""
+        return Task(self.name, targets=self.targets, waypoints=self._waypoints_arg(),
+                    action_space=self.action_space, instruction_set=self.instructions, seed=self.seed,
+                    start_noise=start_noise)
 
     def _waypoints_arg(self):
         return self.waypoints if self.kind == "traj" else None

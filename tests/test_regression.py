@@ -34,7 +34,8 @@ def test_quick_runs_give_the_reference_curves_bit_for_bit(name):
     assert len(records) == sum(k.startswith(f"{name}/") for k in REFERENCE)
     for r in records:
         key = f"{r['experiment']}/{r['task']}/{r['method']}/s{r['seed']}"
-        assert r["curve"] == REFERENCE[key], key
+        primary = [{k: v for k, v in p.items() if k != "perturbed"} for p in r["curve"]]  # the paper's protocol
+        assert primary == REFERENCE[key], key
 
 
 @pytest.mark.slow

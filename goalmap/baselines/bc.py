@@ -251,13 +251,14 @@ def train(task: Task, demos: Demos, *, seed: int = 0, config: BCConfig | None = 
 
 
 def demo_curve(task: Task, n_demos_grid, *, seed: int = 0, config: BCConfig | None = None,
-               progress: bool = False) -> list[dict]:
+               progress: bool = False, return_last: bool = False):
     """BC's score against the number of demonstrations per instruction.
 
     Draws ``max(n_demos_grid)`` demonstrations per instruction once (seeded)
     and clones the first ``n`` of each for every ``n`` of the grid, so the
     sets are nested. Returns ``[{"demos": n, "steps": demo env steps,
-    "score": mean score, "scores": per instruction}, ...]``.
+    "score": mean score, "scores": per instruction}, ...]``; with ``return_last``, also the
+    follower cloned from the most demonstrations: ``(curve, follower)``.
     """
     task = check_task(task)
     grid = list(n_demos_grid)
@@ -269,9 +270,10 @@ def demo_curve(task: Task, n_demos_grid, *, seed: int = 0, config: BCConfig | No
     out = []
     for n in tqdm(sorted(set(int(g) for g in grid)), desc="BC demo curve", disable=not progress, leave=False):
         sub = demos.subset(np.nonzero(rank < n)[0])
-        scores = train(task, sub, seed=seed, config=config).evaluate(task)
+        last = train(task, sub, seed=seed, config=config)
+        scores = last.evaluate(task)
         out.append({"demos": n, "steps": sub.steps, "score": float(scores.mean()), "scores": scores.tolist()})
-    return out
+    return (out, last) if return_last else out
 
 
 __all__ = ["BCConfig", "BCFollower", "demo_curve", "pairs", "train"]

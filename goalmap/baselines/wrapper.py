@@ -226,7 +226,7 @@ class InstructionEnv(gym.Env):
 
 
 def rollout_instructions(task: Task, act: Actor, instruction_indices=None, *,
-                         code_dim: int | None = None) -> Trajectories:
+                         code_dim: int | None = None, seeds=None) -> Trajectories:
     """One episode per instruction (all of them by default), every episode stepped together.
 
     ``act`` maps a batch of wrapper observations ``(n, observation_dim)``
@@ -234,6 +234,8 @@ def rollout_instructions(task: Task, act: Actor, instruction_indices=None, *,
     actions ``(n, act_dim)``; it is called once per step on the episodes
     still running. Returns their observed positions as padded
     :class:`goalmap.Trajectories`, rows in the order of ``instruction_indices``.
+    ``seeds``: each episode's reset seed (default 0 for all: the fixed start
+    needs none; a task with start noise draws its start from it).
     """
     task = check_task(task)
     idx = np.arange(task.n_instructions) if instruction_indices is None else np.asarray(instruction_indices)
@@ -241,7 +243,11 @@ def rollout_instructions(task: Task, act: Actor, instruction_indices=None, *,
     envs = [InstructionEnv(task, code_dim=code_dim) for _ in range(n)]
     obs = np.zeros((n, T + 1, task.obs_dim), np.float32)
     lengths = np.full(n, T, np.int64)
-    current = np.stack([e.reset(seed=0, options={"instruction": int(k)})[0] for e, k in zip(envs, idx)])
+    seeds = np.zeros(n, np.int64) if seeds is None else np.asarray(seeds, dtype=np.int64)
+    if seeds.shape != (n,):
+        raise ValueError(f"seeds must hold one seed per episode ({n}), got shape {seeds.shape}")
+    current = np.stack([e.reset(seed=int(s), options={"instruction": int(k)})[0]
+                        for e, k, s in zip(envs, idx, seeds)])
     obs[:, 0] = current[:, : task.obs_dim]
     running = np.arange(n)
     for t in range(T):

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from goalmap.experiments.registry import Experiment, register_experiment
+from goalmap.experiments.robustness import PerturbedStarts, perturbed_actor, perturbed_params
 from goalmap.tasks import make_task
 
 METHODS = ("ours", "ppo", "bc")
@@ -113,11 +114,16 @@ def follower(profile: str):
     return InstructionFollower(follower_config(profile))
 
 
+#: The robust evaluation's protocol at every run's final budget (:mod:`goalmap.experiments.robustness`).
+PERTURBED = PerturbedStarts()
+
+
 def _follower_curve(task, buffer, demos, grid, seed, profile, *, config=None, warm: bool = False, extra=None):
     """Ours at every budget ``b`` of ``grid``: fit on the buffer's first ``b`` steps and follow (``steps = b``).
 
     ``config``: the follower's settings (default: the profile's); ``warm``: each fit starts from the
     previous budget's (experiment C1); ``extra(head)``: more fields for each point (T1's oracle).
+    The last point also holds the robust evaluation (``"perturbed"``, :data:`PERTURBED`).
     """
     from goalmap import fit_cache
     from goalmap.follower import InstructionFollower
@@ -128,23 +134,33 @@ def _follower_curve(task, buffer, demos, grid, seed, profile, *, config=None, wa
     out, prev = [], None
     for b in grid:
         head = buffer.head(b)
+        last = b == grid[-1]
 
         def fit_and_follow():
             nonlocal prev
             f = InstructionFollower(config).fit(task, head, demos, seed=seed, warm_start=prev if warm else None)
             scores = f.evaluate(task, seed=seed)
             prev = f
-            return {"steps": int(b), "steps_spent": int(head.steps), "score": float(scores.mean()),
-                    "success": float(task.success(scores).mean()), "scores": scores.tolist()}
+            point = {"steps": int(b), "steps_spent": int(head.steps), "score": float(scores.mean()),
+                     "success": float(task.success(scores).mean()), "scores": scores.tolist()}
+            if last:
+                point["perturbed"] = _perturbed_ours(f, task, seed)
+            return point
 
         if warm:  # a warm fit depends on the previous one: never cached
             point = fit_and_follow()
         else:  # the same fit, on the same bytes, is done once per sweep (goalmap.fit_cache)
             point = fit_cache.point({"task": task.identity(), "follower": config.resolved(task), "seed": int(seed),
                                      "buffer": fit_cache.digest(head.params, head.obs, head.lengths),
-                                     "demos": demo_key}, fit_and_follow)
+                                     "demos": demo_key, "perturbed": PERTURBED.to_dict() if last else None},
+                                    fit_and_follow)
         out.append({**point, **(extra(head) if extra else {})})
     return out
+
+
+def _perturbed_ours(follower, task, seed) -> dict:
+    """The robust evaluation of a fitted follower: its chosen controllers, from perturbed starts."""
+    return perturbed_params(task, follower.policy_for(task.instructions, seed=seed), PERTURBED, seed)
 
 
 def _point(steps, scores, task, **extra):
@@ -158,15 +174,23 @@ def _ppo_curve(task, grid, seed) -> list:
     from goalmap.baselines import ppo
 
     model = ppo.train(task, max(grid), seed=seed, eval_at=list(grid))
-    return [_point(p["steps"], p["scores"], task) for p in model.curve]
+    return _with_perturbed([_point(p["steps"], p["scores"], task) for p in model.curve], task, model, seed,
+                           code_dim=model.spec["code_dim"])
+
+
+def _with_perturbed(curve, task, model, seed, code_dim=None) -> list:
+    """``curve`` with the robust evaluation of a baseline's final ``model`` in its last point."""
+    curve[-1]["perturbed"] = perturbed_actor(task, model.act, PERTURBED, seed, code_dim=code_dim)
+    return curve
 
 
 def _bc_curve(task, demos_grid, seed) -> list:
     """BC cloned from every number of demonstrations per instruction in ``demos_grid``."""
     from goalmap.baselines import bc
 
-    return [_point(p["steps"], p["scores"], task, demos=p["demos"])
-            for p in bc.demo_curve(task, demos_grid, seed=seed)]
+    points, last = bc.demo_curve(task, demos_grid, seed=seed, return_last=True)
+    curve = [_point(p["steps"], p["scores"], task, demos=p["demos"]) for p in points]
+    return _with_perturbed(curve, task, last, seed)
 
 
 def run_data_efficiency(task_name: str, method: str, seed: int, profile: str, cfg: DataEfficiencyConfig) -> list:
@@ -200,6 +224,7 @@ def run_instruction_swap(task_name: str, method: str, seed: int, profile: str, c
             sub = all_new.subset(np.flatnonzero(rank < n))
             scores = ours.fit_distance(new_task, sub, seed=seed).evaluate(new_task, seed=seed)
             out.append(_point(sub.steps, scores, new_task, demos=n))
+        out[-1]["perturbed"] = _perturbed_ours(ours, new_task, seed)
         return out
     if method == "ppo":
         from goalmap.baselines import ppo
@@ -207,7 +232,8 @@ def run_instruction_swap(task_name: str, method: str, seed: int, profile: str, c
         model = ppo.train(task, pre, seed=seed, code_dim=max(task.code_dim, new_task.code_dim))
         model = ppo.train(new_task, max(cfg.ppo_adapt_grid), seed=seed, init=model,
                           eval_at=[0, *cfg.ppo_adapt_grid])
-        return [_point(p["steps"], p["scores"], new_task) for p in model.curve]
+        return _with_perturbed([_point(p["steps"], p["scores"], new_task) for p in model.curve], new_task, model,
+                               seed, code_dim=model.spec["code_dim"])
     if method == "bc":
         return _bc_curve(new_task, cfg.adapt_demos, seed + 1000)
     raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -225,8 +251,10 @@ def run_action_swap(task_name: str, method: str, seed: int, profile: str, cfg: A
         out = []
         for b in cfg.grid:
             head = buffer.head(b)
-            scores = ours.with_buffer(head, alt).evaluate(alt, seed=seed)
+            moved = ours.with_buffer(head, alt)
+            scores = moved.evaluate(alt, seed=seed)
             out.append(_point(b, scores, alt, steps_spent=int(head.steps)))
+        out[-1]["perturbed"] = _perturbed_ours(moved, alt, seed)
         return out
     if method == "ppo":
         return _ppo_curve(alt, cfg.grid, seed)

@@ -278,3 +278,22 @@ def write_summary(results_dir, verdicts_: list | None = None, steps: list | None
     path = Path(results_dir) / SUMMARY_FILE
     write_json_atomic(path, summary(results_dir, verdicts_, steps))
     return path
+
+
+def robustness_markdown(records: list) -> str:
+    """:func:`goalmap.experiments.robustness.robustness_table` as Markdown: mean score ± half its
+    interval, and the success rate."""
+    from goalmap.experiments.robustness import PerturbedStarts, robustness_table
+    from goalmap.plots.style import method_label
+    from goalmap.tables import markdown_table
+
+    def cell(mean, iv, ok):
+        half = "" if iv is None else f" ± {(iv[1] - iv[0]) / 2:.3f}"
+        return f"{mean:.3f}{half} ({ok:.0%})"
+
+    body = [[r["experiment"], f"`{r['task']}`", method_label(r["method"]), r["n"], f"{r['steps']:,}",
+             cell(r["fixed"], r["fixed_interval"], r["fixed_success"]),
+             cell(r["perturbed"], r["perturbed_interval"], r["perturbed_success"])]
+            for r in robustness_table(records)]
+    return markdown_table(["experiment", "task", "method", "seeds", "final budget", "fixed start",
+                           f"perturbed starts (noise {PerturbedStarts().start_noise})"], body)

@@ -1,0 +1,59 @@
+"""The robust evaluation: perturbed starts, seeded, for ours and for the baselines."""
+
+import numpy as np
+import pytest
+
+import goalmap
+from goalmap.experiments.robustness import PerturbedStarts, perturbed_actor, perturbed_params, robustness_table
+
+
+@pytest.mark.parametrize("name", ["masspoint-goal", "reacher-traj"])
+def test_perturbed_starts_move_the_start_and_are_seeded(name):
+    task = goalmap.make_task(name)
+    noisy = task.with_start_noise(0.1)
+    params = task.policy.sample(4, np.random.default_rng(0), -1.0, 1.0)
+    a, b = noisy.rollout(params, seed=1), noisy.rollout(params, seed=1)
+    assert np.array_equal(a.obs, b.obs)  # seeded: the same starts
+    fixed = task.rollout(params)
+    assert not np.allclose(a.obs[:, 0], fixed.obs[:, 0])  # the starts moved
+    assert np.abs(a.obs[:, 0] - fixed.obs[:, 0]).max() < 0.15
+    with pytest.raises(ValueError, match="start_noise"):
+        task.with_start_noise(-0.1)
+    assert noisy.identity()["name"] == task.name and noisy.instructions.tolist() == task.instructions.tolist()
+
+
+def test_ours_and_a_baseline_under_the_protocol():
+    task = goalmap.make_task("masspoint-goal")
+    protocol = PerturbedStarts(start_noise=0.05, episodes=3)
+    params = task.policy.sample(task.n_instructions, np.random.default_rng(0), -1.0, 1.0)
+    ours = perturbed_params(task, params, protocol, seed=0)
+    assert ours == perturbed_params(task, params, protocol, seed=0)
+    assert ours != perturbed_params(task, params, protocol, seed=1)
+    assert len(ours["scores"]) == task.n_instructions and 0.0 <= ours["success"] <= 1.0
+    assert ours["episodes"] == 3 and ours["start_noise"] == 0.05
+
+    def act(obs):  # a fixed closed-loop policy: steer towards the arena's centre
+        return np.tile([0.5], (len(obs), task.act_dim))
+
+    base = perturbed_actor(task, act, protocol, seed=0)
+    assert base == perturbed_actor(task, act, protocol, seed=0)
+    assert base != perturbed_actor(task, act, PerturbedStarts(start_noise=0.05, episodes=3, seed=7), seed=0)
+    with pytest.raises(ValueError, match="episodes"):
+        PerturbedStarts(episodes=0)
+
+
+def test_robustness_table_reads_the_final_points():
+    def rec(method, seed, fixed, pert):
+        return {"experiment": "data-efficiency", "task": "masspoint-goal", "method": method, "seed": seed,
+                "curve": [{"steps": 10, "score": 1.0},
+                          {"steps": 100, "score": fixed, "success": 1.0,
+                           "perturbed": {"score": pert, "success": 0.5}}]}
+
+    rows = robustness_table([rec("ours", 0, 0.1, 0.2), rec("ours", 1, 0.1, 0.4), rec("bc", 0, 0.3, 0.3),
+                             {"experiment": "x", "task": "t", "method": "old", "seed": 0,
+                              "curve": [{"steps": 1, "score": 0.0}]}])
+    assert [(r["method"], r["n"]) for r in rows] == [("bc", 1), ("ours", 2)]  # records without it are left out
+    ours = rows[1]
+    assert ours["perturbed"] == pytest.approx(0.3) and ours["fixed"] == pytest.approx(0.1)
+    low, high = ours["perturbed_interval"]
+    assert low < 0.3 < high
