@@ -123,6 +123,9 @@ def add_follow_parser(sub) -> None:
                    help="save the follower, the scores and the figure in DIR")
     p.add_argument("--figure", type=Path, default=None, metavar="PATH",
                    help="where to write the figure (default DIR/follow.png with --save, else follow-TASK.png)")
+    p.add_argument("--video", type=Path, default=None, metavar="FILE",
+                   help="also write an animation of every instruction followed (.gif or .webp): the Reacher "
+                        "rendered by MuJoCo, MassPoint in its arena")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
@@ -144,6 +147,9 @@ def run_follow(args, out=None) -> int:
     # every output is checked before any compute
     check_output_dir(args.save, "--save", follower=True)
     check_output_file(args.figure, "--figure")
+    from goalmap.plots.animation import ANIMATION_SUFFIXES
+
+    check_output_file(args.video, "--video", suffixes=ANIMATION_SUFFIXES)
     check_memory(task, args.budget_steps, args.demos)
     progress = not args.quiet
     t0 = time.perf_counter()
@@ -183,6 +189,13 @@ def run_follow(args, out=None) -> int:
     fig.savefig(buf, dpi=120, format=figure.suffix.lstrip(".") or "png")
     write_bytes_atomic(figure, buf.getvalue())
     print(f"figure: {figure}", file=out)
+    if args.video:
+        from goalmap.plots.animation import follow_frames, save_animation
+
+        params = follower.policy_for(task.instructions, search=args.search, seed=args.seed)
+        args.video.parent.mkdir(parents=True, exist_ok=True)
+        save_animation(follow_frames(task, params), args.video)
+        print(f"video: {args.video}", file=out)
     return 0
 
 
