@@ -165,7 +165,7 @@ def follow_frames(task, params, instructions=None, *, size: int = 200, columns: 
     return np.concatenate([out, np.repeat(out[-1:], hold, axis=0)]) if hold else out
 
 
-def animation_bytes(frames, *, fps: int = 12, format: str = "gif", colors: int = 64) -> bytes:
+def animation_bytes(frames, *, fps: int = 12, format: str = "gif", colors: int = 128) -> bytes:
     """``frames`` as an animated GIF or WebP (``format``), looping, ``colors`` colours per GIF frame."""
     from PIL import Image
 

@@ -22,7 +22,10 @@ VARIANT_COLORS = {"ours-sigma0.01": "#9ecae1", "ours-sigma0.1": "#1f77b4", "ours
                   # the cheaper fits of experiment C1 (goalmap.experiments.cheap_follower)
                   "ours-warm": "#bcbd22", "ours-warm-short": "#ff9896",
                   # PPO with several environments side by side (experiment C2)
-                  "ppo-8envs": "#8c4a00"}
+                  "ppo-8envs": "#8c4a00",
+                  # PPO's settings of experiment P1 (goalmap.experiments.ppo_tuning), in oranges and browns
+                  "ppo-lr-x3": "#e6550d", "ppo-lr-div3": "#fdae6b", "ppo-nsteps-div4": "#a63603",
+                  "ppo-ent0.01": "#fdd0a2", "ppo-lr-x3-nsteps-div4": "#7f2704"}
 
 #: One label per method, the same in every figure and table of the book.
 METHOD_LABELS = {"ours": "ours", "ppo": "PPO", "bc": "BC", "random": "random",
@@ -30,7 +33,10 @@ METHOD_LABELS = {"ours": "ours", "ppo": "PPO", "bc": "BC", "random": "random",
                  "ours-points": "ours, 8 points", "ours-latent-focus": "ours, latent h, focused GEP",
                  "ours-latent-shapefocus": "ours, latent h, GEP focused by shape",
                  "ours-warm": "ours, warm starts", "ours-warm-short": "ours, warm starts, shorter fits",
-                 "ppo-8envs": "PPO, 8 environments"}
+                 "ppo-8envs": "PPO, 8 environments",
+                 "ppo-lr-x3": "PPO, learning rate x3", "ppo-lr-div3": "PPO, learning rate /3",
+                 "ppo-nsteps-div4": "PPO, steps per update /4", "ppo-ent0.01": "PPO, entropy bonus 0.01",
+                 "ppo-lr-x3-nsteps-div4": "PPO, learning rate x3, steps per update /4"}
 
 
 def method_color(method: str):
