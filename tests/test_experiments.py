@@ -196,3 +196,17 @@ def test_ppo_tuning_settings_and_rule():
     assert picked["best"] == "ppo-lr-x3"  # 0.105 against 0.105 for ppo-ent0.01: tied, the earlier one wins
     assert picked["tied"] == ["ppo-lr-x3", "ppo-ent0.01"]
     assert picked["scores"]["ppo"] == pytest.approx(0.25)
+
+
+def test_tuned_ppo_settings_are_the_committed_p1_pick():
+    from pathlib import Path
+
+    from goalmap.experiments.ppo_tuning import TUNED, best_setting, ppo_config, tuned_config
+    from goalmap.experiments.results import load_results
+    from goalmap.tasks import make_task
+
+    p1 = load_results(Path(__file__).resolve().parents[1] / "results", "ppo-tuning")
+    assert len(p1) == 48  # 4 tasks x 6 settings x 2 seeds
+    assert TUNED == {t: p["best"] for t, p in best_setting(p1).items()}
+    task = make_task("reacher-goal")
+    assert tuned_config(task) == ppo_config(task, TUNED["reacher-goal"])

@@ -98,6 +98,17 @@ PPO_TUNING = register_experiment(Experiment(
 ))
 
 
+#: Each task's setting as :func:`best_setting` picks it from the committed P1 runs (a test keeps the two
+#: equal). The reported PPO runs of E1 to E3 are to use it (:func:`tuned_config`) from their full rerun on.
+TUNED = {"masspoint-goal": "ppo-lr-x3", "masspoint-traj": "ppo-lr-div3", "reacher-goal": "ppo-lr-x3",
+         "reacher-traj": "ppo"}
+
+
+def tuned_config(task):
+    """PPO's settings for ``task`` as P1 chose them (:data:`TUNED`; the arena's own where P1 has not run)."""
+    return ppo_config(task, TUNED.get(task.name, "ppo"))
+
+
 def best_setting(records: list, *, at=(50_000, 100_000)) -> dict:
     """The rule of the module docstring applied to P1 ``records``: ``{task: {"best", "scores", "tied"}}``.
 
@@ -116,5 +127,5 @@ def best_setting(records: list, *, at=(50_000, 100_000)) -> dict:
     return out
 
 
-__all__ = ["PPO_TUNING", "PPOTuningConfig", "SETTINGS", "best_setting", "ppo_config", "run_ppo_tuning",
-           "setting_settings"]
+__all__ = ["PPO_TUNING", "PPOTuningConfig", "SETTINGS", "TUNED", "best_setting", "ppo_config", "run_ppo_tuning",
+           "setting_settings", "tuned_config"]
