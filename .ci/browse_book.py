@@ -57,6 +57,13 @@ async () => {
       if (!img.closest(".no-caption")) problems.push(`figure without a caption: ${name}`);
     }
   }
+  // a captioned figure must show something: a figure left as text ("<Figure size ...>") is empty
+  for (const fig of main.querySelectorAll("figure")) {
+    if (fig.querySelector("figcaption") && !fig.querySelector("img, video, object, iframe")) {
+      const cap = (fig.querySelector("figcaption").textContent || "").trim().slice(0, 40);
+      problems.push(`captioned figure without a picture: ${cap}`);
+    }
+  }
   // overflow: the page must not scroll sideways; a wide element must scroll in its own box
   const root = document.scrollingElement || document.documentElement;
   if (root.scrollWidth > window.innerWidth + 1) {

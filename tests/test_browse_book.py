@@ -46,6 +46,8 @@ def site(tmp_path_factory):
         "console.html": fig.format("plot.png") + "<script>console.error('boom')</script>",
         "overflow.html": fig.format("plot.png") + wide,
         "missing.html": fig.format("nowhere.png"),
+        "textfigure.html": "<figure><pre>&lt;Figure size 1000x750 with 4 Axes&gt;</pre>"
+                           "<figcaption>What it shows.</figcaption></figure>",
     }
     for name, body in pages.items():
         (root / name).write_text(PAGE.format(body=body))
@@ -54,7 +56,7 @@ def site(tmp_path_factory):
 
 def test_a_clean_page_passes_and_each_fault_is_caught(site):
     results = browse_book.browse(site, ["good.html", "blank.html", "nocaption.html", "console.html",
-                                        "overflow.html", "missing.html"], shots=site / "shots")
+                                        "overflow.html", "missing.html", "textfigure.html"], shots=site / "shots")
     for width in browse_book.WIDTHS:
         assert results["good.html", width] == []
         assert any("blank image" in p for p in results["blank.html", width])
@@ -62,4 +64,5 @@ def test_a_clean_page_passes_and_each_fault_is_caught(site):
         assert any("console error: boom" in p for p in results["console.html", width])
         assert any("scrolls sideways" in p and "table" in p for p in results["overflow.html", width])
         assert any("HTTP 404" in p or "not loaded" in p for p in results["missing.html", width])
+        assert any("captioned figure without a picture" in p for p in results["textfigure.html", width])
     assert (site / "shots" / "good-390.png").exists()
