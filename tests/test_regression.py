@@ -44,4 +44,6 @@ def test_a_committed_full_run_reruns_bit_for_bit(experiment, task, method, seed)
     (run,) = plan_runs(experiment, "full", tasks=[task], methods=[method], seeds=[seed])
     committed = load_results_file(run.path(PROJECT_ROOT / "results"))
     assert committed["config"] == run.config
-    assert execute(run) == committed["curve"]
+    curve = execute(run)
+    assert "perturbed" in curve[-1]  # the robust evaluation, which the committed runs predate
+    assert [{k: v for k, v in p.items() if k != "perturbed"} for p in curve] == committed["curve"]
