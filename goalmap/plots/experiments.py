@@ -20,8 +20,14 @@ __all__ = ["draw_experiment_panel", "draw_oracle", "figure_experiment", "figure_
            "figure_trajectory_goals"]
 
 
+#: Seeds needed for a curve's 95% interval to be drawn (with 2, Student's t interval is about 13 times
+#: the seeds' spread: a band over the whole panel that says nothing).
+MIN_BAND_SEEDS = 3
+
+
 def draw_experiment_panel(ax, records, task_name: str, threshold: float, *, x: str = "steps"):
-    """One panel: every method's curve on ``task_name`` (mean, 95% interval), and the threshold."""
+    """One panel: every method's curve on ``task_name`` (mean; 95% interval from :data:`MIN_BAND_SEEDS`
+    seeds), and the threshold."""
     mine = [r for r in records if r["task"] == task_name]
     for (method,), recs in sorted(group(mine, keys=("method",)).items()):
         c = mean_curve(recs, x)
@@ -30,8 +36,9 @@ def draw_experiment_panel(ax, records, task_name: str, threshold: float, *, x: s
         color = method_color(method)
         ax.plot(c["x"], c["mean"], "-o", ms=3, lw=1.6, color=color,
                 label=f"{method_label(method)} (n={c['n']})", gid=f"curve-{method}")
-        if c["n"] > 1:
-            ax.fill_between(c["x"], c["low"], c["high"], color=color, alpha=0.2, lw=0, gid="interval")
+        if c["n"] >= MIN_BAND_SEEDS:  # on a log axis a lower edge at or below 0 is drawn a decade below the mean
+            low = np.where(c["low"] > 0, c["low"], c["mean"] / 10)
+            ax.fill_between(c["x"], low, c["high"], color=color, alpha=0.2, lw=0, gid="interval")
     ax.axhline(threshold, color="k", ls="--", lw=0.8, gid="threshold")
     ax.set_xscale("log")
     ax.set_yscale("log")
@@ -71,8 +78,9 @@ def figure_experiment(records, experiment: str, thresholds: dict, *, save_to=Non
             handles.setdefault(key, h)
             labels.setdefault(key, lab)
     if handles:
+        longest = max(len(lab) for lab in labels.values())
         fig.legend(list(handles.values()), list(labels.values()), loc="outside lower center",
-                   ncols=min(len(handles), 4), frameon=False)
+                   ncols=min(len(handles), 4 if longest <= 24 else 3 if longest <= 34 else 2), frameon=False)
     fig.suptitle(exp.heading + "  (dashed: success threshold)")
     return save_figure(fig, save_to)
 
