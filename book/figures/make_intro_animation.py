@@ -17,9 +17,7 @@ import numpy as np
 import goalmap
 from goalmap.experiments.definitions import follower_config
 from goalmap.experiments.results import load_results, provenance
-from goalmap.experiments.trajectory_goals import VARIANTS, pick_default
-from goalmap.exploration import GEPConfig
-from goalmap.goal_spaces import point_features
+from goalmap.experiments.trajectory_goals import VARIANTS, explore_variant, pick_default
 from goalmap.io import write_json_atomic
 from goalmap.plots.animation import follow_frames, save_animation
 
@@ -29,17 +27,13 @@ STEPS, DEMOS, SEED, SHOWN = 100_000, 5, 0, [0, 1, 2, 3, 4]
 
 def main() -> None:
     picked = pick_default(load_results(HERE.parents[1] / "results", "trajectory-goals"))["default"]
-    fields, gep_fields = VARIANTS[picked]
+    fields, _ = VARIANTS[picked]
     rows, record = [], {"variant": picked, "gep_steps": STEPS, "demos_per_instruction": DEMOS, "seed": SEED,
                         "instructions": SHOWN, "tasks": {}}
     for name in ("masspoint-traj", "reacher-traj"):
         task = goalmap.make_task(name)
         demos = task.demonstrate(DEMOS, seed=SEED)
-        gep = GEPConfig(**gep_fields)
-        focus = None
-        if gep.focus_fraction:
-            focus = point_features(demos.trajectories(), gep.focus_points) if gep.focus_points else task.goals(demos)
-        buffer = goalmap.explore(task, STEPS, seed=SEED, config=gep, focus_goals=focus, progress=True)
+        buffer = explore_variant(task, picked, STEPS, demos, SEED, progress=True)
         follower = goalmap.InstructionFollower(follower_config("full", **fields)).fit(task, buffer, demos, seed=SEED)
         scores = follower.evaluate(task)
         params = follower.policy_for(task.instructions[SHOWN])

@@ -83,23 +83,29 @@ def variant_settings(task_name: str, method: str, profile: str) -> dict:
     return json.loads(json.dumps(out))
 
 
-def run_trajectory_goals(task_name: str, method: str, seed: int, profile: str, cfg: TrajectoryGoalsConfig) -> list:
-    """One variant on one trajectory task: fit and follow at every budget, with the oracle beside."""
-    from goalmap.analysis import buffer_scores
-    from goalmap.experiments.definitions import _follower_curve
+def explore_variant(task, method: str, budget_steps: int, demos, seed: int, *, progress: bool = False):
+    """A buffer explored as the variant ``method`` explores: the paper's GEP, or GEP focused towards
+    ``demos`` (by their goals, or by their shapes with ``focus_points``)."""
     from goalmap.exploration import GEPConfig, explore
-
-    if method not in VARIANTS:
-        raise ValueError(f"method must be one of {tuple(VARIANTS)}, got {method!r}")
-    task = make_task(task_name)
-    demos = task.demonstrate(cfg.demos_per_instruction, seed)
     from goalmap.goal_spaces import point_features
 
     gep = GEPConfig(**VARIANTS[method][1])
     focus = None
     if gep.focus_fraction:
         focus = point_features(demos.trajectories(), gep.focus_points) if gep.focus_points else task.goals(demos)
-    buffer = explore(task, max(cfg.grid), seed=seed, config=gep, focus_goals=focus)
+    return explore(task, budget_steps, seed=seed, config=gep, focus_goals=focus, progress=progress)
+
+
+def run_trajectory_goals(task_name: str, method: str, seed: int, profile: str, cfg: TrajectoryGoalsConfig) -> list:
+    """One variant on one trajectory task: fit and follow at every budget, with the oracle beside."""
+    from goalmap.analysis import buffer_scores
+    from goalmap.experiments.definitions import _follower_curve
+
+    if method not in VARIANTS:
+        raise ValueError(f"method must be one of {tuple(VARIANTS)}, got {method!r}")
+    task = make_task(task_name)
+    demos = task.demonstrate(cfg.demos_per_instruction, seed)
+    buffer = explore_variant(task, method, max(cfg.grid), demos, seed)
     def oracle(head):  # the best entry of this buffer, by the metric
         best = buffer_scores(task, head).min(axis=1)
         return {"oracle": float(best.mean()), "oracle_success": float(task.success(best).mean()),
