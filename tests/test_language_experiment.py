@@ -108,6 +108,9 @@ def test_runs_are_deterministic():
         assert json.dumps(a) == json.dumps(b), method
         assert set(a[-1]["splits"]) == {"train", "paraphrase", "new-words"}
         assert a[-1]["score"] == a[-1]["splits"]["train"]["score"]
+        robust = a[-1]["perturbed"]  # the robust evaluation: every held-out paraphrase from perturbed starts
+        assert robust["split"] == "paraphrase" and robust["episodes"] == 10
+        assert len(robust["scores"]) == a[-1]["splits"]["paraphrase"]["n"] and 0 <= robust["success"] <= 1
 
 
 def test_ours_onehot_is_experiment_1s_follower():

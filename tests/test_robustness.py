@@ -42,6 +42,32 @@ def test_ours_and_a_baseline_under_the_protocol():
         PerturbedStarts(episodes=0)
 
 
+def test_per_code_the_protocol_scores_each_code_as_the_instruction_it_means():
+    """English runs: one controller (or one observed code) per sentence, each scored as its instruction."""
+    task = goalmap.make_task("masspoint-goal")
+    protocol = PerturbedStarts(start_noise=0.05, episodes=2)
+    params = task.policy.sample(task.n_instructions, np.random.default_rng(0), -1.0, 1.0)
+    meant = np.array([3, 3, 0])
+    mine = perturbed_params(task, params[meant], protocol, seed=0, instruction_indices=meant)
+    whole = perturbed_params(task, params[[3, 3, 0]], protocol, seed=0, instruction_indices=[3, 3, 0])
+    assert mine == whole and len(mine["scores"]) == 3
+    # the same controllers meant as other instructions score differently
+    assert mine["scores"] != perturbed_params(task, params[meant], protocol, seed=0,
+                                              instruction_indices=[1, 1, 2])["scores"]
+    with pytest.raises(ValueError, match="params"):
+        perturbed_params(task, params, protocol, instruction_indices=meant)
+
+    def act(obs):
+        return np.tile([0.5], (len(obs), task.act_dim))
+
+    codes = task.instructions[meant]
+    base = perturbed_actor(task, act, protocol, seed=0, codes=codes, instruction_indices=meant)
+    assert len(base["scores"]) == 3 and base == perturbed_actor(task, act, protocol, seed=0, codes=codes,
+                                                                instruction_indices=meant)
+    with pytest.raises(ValueError, match="codes and instruction_indices"):
+        perturbed_actor(task, act, protocol, codes=codes)
+
+
 def test_robustness_table_reads_the_final_points():
     def rec(method, seed, fixed, pert):
         return {"experiment": "data-efficiency", "task": "masspoint-goal", "method": method, "seed": seed,

@@ -33,9 +33,12 @@ Every English point holds, per split, the mean score and the success rate
 over the split's sentences (each followed once, scored against the
 instruction it was written for) and how often the sentence's code lies
 nearest its own instruction's code (``accuracy``); ``score``, ``success`` and
-``scores`` are the training split's. One-hot points are E1's (with E1's
-robust evaluation at the last budget, :mod:`goalmap.experiments.robustness`;
-the English and BC runs record none).
+``scores`` are the training split's. One-hot points are E1's. Every run's
+last point also holds the robust evaluation
+(:mod:`goalmap.experiments.robustness`, ``"perturbed"``): one-hot runs per
+instruction, as in E1; English runs per sentence of the ``paraphrase`` split,
+each sentence's policy run :data:`~goalmap.experiments.definitions.PERTURBED`'s
+episodes from perturbed starts and scored against the instruction it means.
 """
 
 from __future__ import annotations
@@ -106,11 +109,21 @@ def evaluate_splits(task, follow, *, splits=None) -> dict:
     return out
 
 
-def _english_point(steps, task, follow, **extra) -> dict:
+#: The split whose sentences the robust evaluation of an English run follows from perturbed starts.
+ROBUST_SPLIT = "paraphrase"
+
+
+def _english_point(steps, task, follow, *, perturbed=None, **extra) -> dict:
+    """A point of an English run; ``perturbed(codes, instruction_indices)``, if given, is the robust
+    evaluation of :data:`ROBUST_SPLIT`'s sentences (the run's last point)."""
     splits = evaluate_splits(task, follow)
     train = splits["train"]
-    return {"steps": int(steps), "score": train["score"], "success": train["success"], "scores": train["scores"],
-            "splits": splits, **extra}
+    point = {"steps": int(steps), "score": train["score"], "success": train["success"], "scores": train["scores"],
+             "splits": splits, **extra}
+    if perturbed is not None:
+        codes, idx = task.language.split_codes(ROBUST_SPLIT)
+        point["perturbed"] = {**perturbed(codes, idx), "split": ROBUST_SPLIT}
+    return point
 
 
 def _labelled(task, demos, cfg: LanguageConfig, seed: int):
@@ -120,7 +133,8 @@ def _labelled(task, demos, cfg: LanguageConfig, seed: int):
 def _ours_english(task, buffer, demos, cfg: LanguageConfig, seed: int, profile: str) -> list:
     """``Dist_phi`` on sentence-labelled demonstrations at every budget of the grid (cached as E1's points)."""
     from goalmap import fit_cache
-    from goalmap.experiments.definitions import follower
+    from goalmap.experiments.definitions import PERTURBED, follower
+    from goalmap.experiments.robustness import perturbed_params
 
     labelled = _labelled(task, demos, cfg, seed)
     config = follower(profile).config
@@ -128,22 +142,28 @@ def _ours_english(task, buffer, demos, cfg: LanguageConfig, seed: int, profile: 
     out = []
     for b in cfg.grid:
         head = buffer.head(b)
+        last = b == cfg.grid[-1]
 
         def fit_and_follow():
             f = follower(profile).fit(task, head, labelled, seed=seed)
+            robust = (lambda c, i: perturbed_params(task, f.policy_for(c, seed=seed), PERTURBED, seed,
+                                                    instruction_indices=i)) if last else None
             return _english_point(b, task, lambda c, i: f.follow_codes(task, c, i, seed=seed)[0],
-                                  steps_spent=int(head.steps))
+                                  perturbed=robust, steps_spent=int(head.steps))
 
         out.append(fit_cache.point({"task": task.identity(), "follower": config.resolved(task), "seed": int(seed),
                                     "buffer": fit_cache.digest(head.params, head.obs, head.lengths),
-                                    "demos": key, "splits": "language"}, fit_and_follow))
+                                    "demos": key, "splits": "language",
+                                    "perturbed": {**PERTURBED.to_dict(), "split": ROBUST_SPLIT} if last else None},
+                                   fit_and_follow))
     return out
 
 
 def run_language(task_name: str, method: str, seed: int, profile: str, cfg: LanguageConfig) -> list:
     """One method of L1 on one task (see the module docstring)."""
     from goalmap.baselines import bc
-    from goalmap.experiments.definitions import _follower_curve, _point
+    from goalmap.experiments.definitions import PERTURBED, _follower_curve, _point, _with_perturbed
+    from goalmap.experiments.robustness import perturbed_actor
     from goalmap.exploration import explore
 
     if method not in METHODS:
@@ -158,11 +178,14 @@ def run_language(task_name: str, method: str, seed: int, profile: str, cfg: Lang
         return _ours_english(task, buffer, demos, cfg, seed, profile)
     if method == "bc-onehot":
         model = bc.train(onehot, demos, seed=seed)
-        return [_point(demos.steps, model.evaluate(onehot), onehot, demos=cfg.demos_per_instruction)]
+        return _with_perturbed([_point(demos.steps, model.evaluate(onehot), onehot,
+                                       demos=cfg.demos_per_instruction)], onehot, model, seed)
     task = english_task(task_name, seed, cfg.encoder)
     labelled = _labelled(task, demos, cfg, seed)
     model = bc.train(task, labelled, seed=seed)
     return [_english_point(demos.steps, task, lambda c, i: model.follow_codes(task, c, i)[0],
+                           perturbed=lambda c, i: perturbed_actor(task, model.act, PERTURBED, seed, codes=c,
+                                                                  instruction_indices=i),
                            demos=cfg.demos_per_instruction)]
 
 

@@ -50,33 +50,48 @@ class PerturbedStarts:
 
 
 def _summary(task, scores: np.ndarray, protocol: PerturbedStarts) -> dict:
-    """``scores`` ``(n_instructions, episodes)`` as the record stores them."""
+    """``scores`` ``(n_codes, episodes)`` as the record stores them (a code: an instruction, or a sentence)."""
     return {**protocol.to_dict(), "score": float(scores.mean()), "success": float(task.success(scores).mean()),
             "scores": scores.mean(axis=1).tolist(),
             "instruction_success": task.success(scores).mean(axis=1).tolist()}
 
 
-def perturbed_params(task, params, protocol: PerturbedStarts, seed: int = 0) -> dict:
+def _meant(task, instruction_indices) -> np.ndarray:
+    return np.arange(task.n_instructions) if instruction_indices is None \
+        else np.asarray(instruction_indices, dtype=np.int64)
+
+
+def perturbed_params(task, params, protocol: PerturbedStarts, seed: int = 0, *, instruction_indices=None) -> dict:
     """Ours (or any open-loop choice of controllers): ``params`` ``(n_instructions, param_dim)``, one
-    controller per instruction, rolled out ``protocol.episodes`` times each from perturbed starts."""
+    controller per instruction, rolled out ``protocol.episodes`` times each from perturbed starts.
+
+    With ``instruction_indices`` ``(m,)``, ``params`` is ``(m, param_dim)``: the controllers chosen for
+    ``m`` codes (sentences, say), each scored against the instruction it was meant as."""
     noisy = task.with_start_noise(protocol.start_noise)
-    E, n = protocol.episodes, task.n_instructions
-    idx = np.repeat(np.arange(n), E)
-    traj = noisy.rollout(np.repeat(np.asarray(params, dtype=np.float64), E, axis=0), seed=protocol.seed + seed)
-    return _summary(task, noisy.score(traj, idx).reshape(n, E), protocol)
+    E, meant = protocol.episodes, _meant(task, instruction_indices)
+    params = np.asarray(params, dtype=np.float64)
+    if len(params) != len(meant):
+        raise ValueError(f"params must hold one controller per instruction meant ({len(meant)}), got {len(params)}")
+    traj = noisy.rollout(np.repeat(params, E, axis=0), seed=protocol.seed + seed)
+    return _summary(task, noisy.score(traj, np.repeat(meant, E)).reshape(len(meant), E), protocol)
 
 
-def perturbed_actor(task, act, protocol: PerturbedStarts, seed: int = 0, *, code_dim=None) -> dict:
+def perturbed_actor(task, act, protocol: PerturbedStarts, seed: int = 0, *, code_dim=None, codes=None,
+                    instruction_indices=None) -> dict:
     """A baseline's closed-loop policy ``act`` (PPO's or BC's), ``protocol.episodes`` episodes per
-    instruction from perturbed starts."""
+    instruction from perturbed starts; with ``codes`` ``(m, code_dim)`` and ``instruction_indices``
+    ``(m,)``, per code instead, each episode observing its code and scored as the instruction it means."""
     from goalmap.baselines.wrapper import rollout_instructions
 
     noisy = task.with_start_noise(protocol.start_noise)
-    E, n = protocol.episodes, task.n_instructions
-    idx = np.repeat(np.arange(n), E)
+    E, meant = protocol.episodes, _meant(task, instruction_indices)
+    if (codes is None) != (instruction_indices is None):
+        raise ValueError("codes and instruction_indices go together: give both or neither")
+    n = len(meant)
     seeds = protocol.seed + seed * 100_003 + np.arange(n * E)
-    traj = rollout_instructions(noisy, act, idx, code_dim=code_dim, seeds=seeds)
-    return _summary(task, noisy.score(traj, idx).reshape(n, E), protocol)
+    traj = rollout_instructions(noisy, act, np.repeat(meant, E), code_dim=code_dim, seeds=seeds,
+                                codes=None if codes is None else np.repeat(np.asarray(codes), E, axis=0))
+    return _summary(task, noisy.score(traj, np.repeat(meant, E)).reshape(n, E), protocol)
 
 
 def robustness_table(records: list) -> list[dict]:
