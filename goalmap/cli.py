@@ -129,8 +129,9 @@ def add_follow_parser(sub) -> None:
                    help="follow this typed English sentence (repeatable): prints the goal, the buffer entry and, "
                         "when known, the score against the instruction it was meant as")
     p.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
-    p.add_argument("--search", choices=("cem", "enumerate"), default="cem",
-                   help="goal search: CEM then the nearest buffer goal, or enumeration (default cem)")
+    p.add_argument("--search", choices=("cem", "enumerate"), default=None,
+                   help="goal search: CEM then the nearest buffer goal, or enumeration (default: the task's "
+                        "kind's, CEM on goal tasks and enumeration on trajectory tasks)")
     p.add_argument("--targets", type=_points, default=None,
                    help='target layout as JSON, e.g. "[[-0.5, 0.5], [0.5, 0.5]]" (default: the task\'s)')
     p.add_argument("--waypoints", type=_points, default=None, help="waypoint layout as JSON (trajectory tasks)")
@@ -213,7 +214,7 @@ def run_follow(args, out=None) -> int:
     from matplotlib.figure import Figure
 
     from goalmap import plots
-    from goalmap.exploration import explore
+    from goalmap.exploration import explore_for
     from goalmap.follower import InstructionFollower
     from goalmap.io import write_bytes_atomic
     from goalmap.tasks import make_task
@@ -229,9 +230,9 @@ def run_follow(args, out=None) -> int:
     check_memory(task, args.budget_steps, args.demos)
     progress = not args.quiet
     t0 = time.perf_counter()
-    buffer = explore(task, args.budget_steps, seed=args.seed, progress=progress)
+    demos = task.demonstrate(args.demos, seed=args.seed)  # also what GEP explores towards on trajectory tasks
+    buffer = explore_for(task, args.budget_steps, demos, seed=args.seed, progress=progress)
     t1 = time.perf_counter()
-    demos = task.demonstrate(args.demos, seed=args.seed)
     if task.language is None:
         follower = InstructionFollower(progress=progress).fit(task, buffer, demos, seed=args.seed)
     else:
@@ -243,7 +244,7 @@ def run_follow(args, out=None) -> int:
     success = task.success(scores)
 
     print(f"{task.name}: {len(buffer)} policies from {buffer.steps} environment steps ({t1 - t0:.1f} s), "
-          f"follower fitted on {len(demos)} demonstrations ({t2 - t1:.1f} s), search={args.search}", file=out)
+          f"follower fitted on {len(demos)} demonstrations ({t2 - t1:.1f} s), search={follower.config.search}", file=out)
     rows = []
     for k in range(task.n_instructions):
         _, tgt = task.instruction_points([k])
@@ -270,7 +271,7 @@ def run_follow(args, out=None) -> int:
 
             save_language(task, args.save)
         result = {"task": task.name, "budget_steps": args.budget_steps, "demos": args.demos, "seed": args.seed,
-                  "search": args.search, "scores": scores.tolist(), "success": success.tolist(),
+                  "search": args.search or follower.config.search, "scores": scores.tolist(), "success": success.tolist(),
                   "meanings": list(task.meanings)}
         write_bytes_atomic(args.save / "scores.json", json.dumps(result, indent=1).encode())
         print(f"follower saved in {args.save}", file=out)

@@ -21,8 +21,8 @@ registering it, then name it in ``FollowerConfig(encoder=...)``.
 The paper defers the autoencoder's details to a supplement that was not
 published, so its architecture and training settings are ours and live in
 :class:`AutoencoderConfig`: a GRU reads the valid observations of each
-trajectory (packed, so padding is never read), a linear layer maps its last
-hidden state to the latent code, and a second GRU, given the code and the
+trajectory (its state is read after the last valid step, so the padding
+after it is never seen), a linear layer maps that hidden state to the latent code, and a second GRU, given the code and the
 phase ``t / T`` at every step, writes back the whole padded trajectory (the
 agent stays at its last position after the end, so the code must also hold
 where and when the trajectory ended).
@@ -37,7 +37,6 @@ from typing import ClassVar, Protocol, runtime_checkable
 import numpy as np
 import torch
 from torch import nn
-from torch.nn.utils.rnn import pack_padded_sequence
 from tqdm import tqdm  # text bars: tqdm.auto warns in notebooks without ipywidgets
 
 from goalmap.boxes import as_bounds, from_unit, to_unit
@@ -233,10 +232,14 @@ class Seq2SeqAutoencoder(nn.Module):
         self.register_buffer("phase", torch.linspace(0.0, 1.0, horizon + 1))
 
     def encode(self, x: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
-        """Codes ``(n, latent_dim)`` of ``x`` ``(n, T + 1, obs_dim)`` with ``lengths + 1`` valid steps."""
-        packed = pack_padded_sequence(x, (lengths + 1).cpu(), batch_first=True, enforce_sorted=False)
-        _, h = self.encoder(packed)  # h: (1, n, hidden), the state after each row's last valid step
-        return self.to_latent(h[0])
+        """Codes ``(n, latent_dim)`` of ``x`` ``(n, T + 1, obs_dim)`` with ``lengths + 1`` valid steps.
+
+        The GRU runs over the padded rows and each row's state is read after its last valid step: a
+        forward GRU's state there does not depend on the padding after it, so this is the state a packed
+        sequence would give (equal in the forward pass; training agrees to float rounding, about 1e-7
+        after a few epochs), at up to 2.5 times less time on MassPoint's 50-step trajectories."""
+        out, _ = self.encoder(x)
+        return self.to_latent(out[torch.arange(len(x)), lengths])
 
     def decode(self, z: torch.Tensor) -> torch.Tensor:
         """The padded trajectories ``(n, T + 1, obs_dim)`` that codes ``z`` stand for."""

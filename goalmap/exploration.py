@@ -55,6 +55,12 @@ from goalmap.timing import phase
 
 METHODS = ("gep", "random")
 
+#: The method's exploration per kind of task (:meth:`GEPConfig.for_task`): the paper's uniform GEP on
+#: goal tasks; on trajectory tasks, half of each round's candidates perturb the stored controller whose
+#: trajectory is most like a demonstration's (8 points equally spaced in time), the pick of experiment
+#: T1 by its rule written before its runs (``ours-latent-shapefocus``).
+KIND_FOCUS = {"goal": {}, "traj": {"focus_fraction": 0.5, "focus_points": 8}}
+
 
 @dataclass(frozen=True)
 class GEPConfig:
@@ -100,6 +106,20 @@ class GEPConfig:
         if not 0.0 <= check_number(self.focus_fraction, "focus_fraction") <= 1.0:
             raise ValueError(f"focus_fraction must lie in [0, 1], got {self.focus_fraction}")
         _check_int(self.focus_points, "focus_points", 0)
+
+    @classmethod
+    def for_task(cls, task, **fields) -> "GEPConfig":
+        """The method's exploration of ``task`` (:data:`KIND_FOCUS` of its kind), ``fields`` over it."""
+        return cls(**{**KIND_FOCUS[task.kind], **fields})
+
+    def focus_of(self, task, demos) -> np.ndarray | None:
+        """The ``focus_goals`` this config explores towards, from ``demos``: their goals, or their
+        :func:`~goalmap.goal_spaces.point_features` with :attr:`focus_points`; ``None`` without focus."""
+        if not self.focus_fraction:
+            return None
+        if demos is None:
+            raise ValueError("focus_fraction > 0 needs demos (the demonstrations to explore towards)")
+        return point_features(demos.trajectories(), self.focus_points) if self.focus_points else task.goals(demos)
 
     def to_dict(self) -> dict:
         """The settings as a JSON-ready dict, as a run records them: ``focus_points`` only when used
@@ -218,6 +238,17 @@ def explore(task, budget_steps: int, *, noise: float | None = None, seed: int = 
     elif config.focus_fraction > 0:
         raise ValueError("config.focus_fraction > 0 needs focus_goals (the demonstrations' goals)")
     return _run(task, budget_steps, config, seed, "gep", progress, focus_goals)
+
+
+def explore_for(task, budget_steps: int, demos, *, noise: float | None = None, seed: int = 0,
+                progress: bool = False) -> Buffer:
+    """The method's exploration of ``task`` (:meth:`GEPConfig.for_task`): :func:`explore`, focused
+    towards the demonstrations ``demos`` where the task's kind is (trajectory tasks, :data:`KIND_FOCUS`);
+    on goal tasks the paper's uniform GEP, ``demos`` unused. A smaller budget is still exactly the head
+    of a larger one (the focus targets are fixed by ``demos``)."""
+    config = GEPConfig.for_task(task)
+    return explore(task, budget_steps, noise=noise, seed=seed, config=config, progress=progress,
+                   focus_goals=config.focus_of(task, demos))
 
 
 def random_search(task, budget_steps: int, *, seed: int = 0, config: GEPConfig | None = None,

@@ -2,18 +2,16 @@
 
 :class:`InstructionFollower` puts the two modules of the paper together:
 
-1. **Instruction-goal mapping.** A trajectory encoder ``f``, named by the
-   config (default: the task's, ``f_goal`` for the goal task and ``f_traj``
-   for the trajectory task; :mod:`goalmap.encoders`)
-   and the distance function ``Dist_phi(c, g)`` trained by Algorithm 1 on
-   pairs (demonstration of ``c``, buffer trajectory that reached ``g``)
-   (:mod:`goalmap.distance`).
+1. **Instruction-goal mapping.** A trajectory encoder ``f`` (default: the task's, ``f_goal`` for the
+   goal task and ``f_traj`` for the trajectory task; :mod:`goalmap.encoders`) and the distance
+   function ``Dist_phi(c, g)`` trained by Algorithm 1 on pairs (demonstration of ``c``, buffer
+   trajectory that reached ``g``) (:mod:`goalmap.distance`).
 2. **Goal-policy mapping.** The buffer ``Z`` of a Goal Exploration Process
-   (:mod:`goalmap.exploration`) and the goal-searching process
-   (:mod:`goalmap.gsp`): the cross-entropy method finds
-   ``g* = argmin_g Dist_phi(c, g)`` (Algorithm 2, :mod:`goalmap.cem`) and the
-   entry of ``Z`` whose goal is nearest ``g*`` gives the policy; or, by
-   enumeration, the entry minimising ``Dist_phi(c, g_i)`` over ``Z``.
+   (:mod:`goalmap.exploration`) and the goal-searching process (:mod:`goalmap.gsp`): the
+   cross-entropy method finds ``g* = argmin_g Dist_phi(c, g)`` (Algorithm 2, :mod:`goalmap.cem`) and
+   the entry of ``Z`` whose goal is nearest ``g*`` gives the policy; or, by enumeration, the entry
+   minimising ``Dist_phi(c, g_i)`` over ``Z``. By default (:data:`~goalmap.follower_config.KIND_DEFAULTS`)
+   goal tasks search by CEM on ``g = o_T``, trajectory tasks by enumeration on the latent ``h``.
 
 The follower learns from observation trajectories only: it reads the
 demonstrations' ``obs``, ``lengths`` and ``instruction_indices``, never their
@@ -91,7 +89,7 @@ class InstructionFollower:
         config = FollowerConfig() if config is None else config
         if not isinstance(config, FollowerConfig):
             raise TypeError(f"config must be a FollowerConfig, got {type(config).__name__}")
-        self.config = config
+        self.config = self.asked = config  # asked: as given; config: resolved for the task at each fit
         self.progress = bool(progress)
         self.encoder: Encoder | None = None
         self.distance: DistanceFunction | None = None
@@ -201,6 +199,7 @@ class InstructionFollower:
         """
         seed = check_seed(seed)
         buffer = self._check_buffer(task, buffer)
+        self.config = self.asked.for_task(task)  # the task's kind's search and goal space where left None
         demo_tr, idx = self._demo_trajectories(task, demos)
         demo_codes = own_codes(demos, task.code_dim)
         if warm_start is not None:
@@ -493,7 +492,7 @@ class InstructionFollower:
         return follower
 
     def __repr__(self) -> str:
-        if not self.fitted:
+        if not self.fitted:  # search None: the task's kind's, chosen at the fit
             return f"InstructionFollower(search={self.config.search!r}, not fitted)"
         return (f"InstructionFollower({self.info.get('task_name')!r}, codes={self.code_dim}-D, "
                 f"goals={self.goal_dim}-D, buffer={len(self.buffer)} entries, search={self.config.search!r})")

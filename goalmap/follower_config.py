@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, is_dataclass
+from dataclasses import asdict, dataclass, field, is_dataclass, replace
 
 from goalmap.cem import CEMConfig
 from goalmap.checks import check_bool, check_choice, check_instance, check_positive_int
@@ -12,25 +12,34 @@ from goalmap.goal_spaces import GOAL_SPACES
 
 SEARCHES = ("cem", "enumerate")
 
-__all__ = ["SEARCHES", "FollowerConfig"]
+#: The method's goal space and search per kind of task, where a config leaves them ``None``. Goal
+#: tasks: the task's goal ``o_T``, searched by CEM (the paper's Algorithm 2). Trajectory tasks: the
+#: encoder's latent ``h`` searched by enumeration, the pick of experiment T1 by its rule written before
+#: its runs (:func:`goalmap.experiments.trajectory_goals.pick_default`).
+KIND_DEFAULTS = {"goal": {"search": "cem", "goal_space": "task"},
+                 "traj": {"search": "enumerate", "goal_space": "latent"}}
+
+__all__ = ["KIND_DEFAULTS", "SEARCHES", "FollowerConfig"]
 
 
 @dataclass(frozen=True)
 class FollowerConfig:
     """Everything the follower's training and search depend on (ours unless said otherwise)."""
 
-    search: str = "cem"
-    """Goal search: ``"cem"`` (Algorithm 2, then the nearest buffer goal) or ``"enumerate"`` (over the buffer)."""
+    search: str | None = None
+    """Goal search: ``"cem"`` (Algorithm 2, then the nearest buffer goal) or ``"enumerate"`` (over the
+    buffer); ``None``: the task's kind's (:data:`KIND_DEFAULTS`)."""
     encoder: str | None = None
     """The trajectory encoder ``f`` by its registered name (:func:`goalmap.encoders.get_encoder`);
     ``None``: the task's default (``task.encoder``: ``f_goal`` or ``f_traj``)."""
     encoders: dict = field(default_factory=dict)
     """Settings per encoder name: a dict of fields of that encoder's ``Config`` (or a ``Config``),
     overriding its defaults, e.g. ``{"gru-autoencoder": {"epochs": 15}}``."""
-    goal_space: str = "task"
+    goal_space: str | None = None
     """What ``Dist_phi`` takes as a goal (:mod:`goalmap.goal_spaces`): ``"task"`` (the task's feature,
     ``o_T`` or ``(o_mid, o_T)``; ours), ``"latent"`` (the encoder's latent ``h``; the paper's reading)
-    or ``"points"`` (``goal_points`` points of the trajectory; ours, a control)."""
+    or ``"points"`` (``goal_points`` points of the trajectory; ours, a control); ``None``: the task's
+    kind's (:data:`KIND_DEFAULTS`)."""
     goal_points: int = 8
     """Points per trajectory of the ``"points"`` goal space."""
     distance: DistanceConfig = field(default_factory=DistanceConfig)
@@ -44,7 +53,8 @@ class FollowerConfig:
     """Buffer goals scored per call when every goal is scored (bounds memory on a large buffer)."""
 
     def __post_init__(self):
-        check_choice(self.search, "search", SEARCHES)
+        if self.search is not None:
+            check_choice(self.search, "search", SEARCHES)
         for name, cls in (("distance", DistanceConfig), ("cem", CEMConfig)):
             check_instance(getattr(self, name), name, cls)
         if self.encoder is not None and not isinstance(self.encoder, str):
@@ -58,7 +68,8 @@ class FollowerConfig:
                 raise TypeError(f"encoders must map encoder names to dicts of settings, got {name!r}: {value!r}")
             settings[name] = {k: list(v) if isinstance(v, tuple) else v for k, v in value.items()}
         object.__setattr__(self, "encoders", settings)
-        check_choice(self.goal_space, "goal_space", GOAL_SPACES)
+        if self.goal_space is not None:
+            check_choice(self.goal_space, "goal_space", GOAL_SPACES)
         check_positive_int(self.goal_points, "goal_points")
         check_bool(self.enumerate_index, "enumerate_index")
         check_positive_int(self.enumerate_chunk, "enumerate_chunk")
@@ -75,11 +86,19 @@ class FollowerConfig:
             d["encoders"] = {"gru-autoencoder": d.pop("autoencoder")}
         return cls(distance=DistanceConfig(**d.pop("distance")), cem=CEMConfig(**d.pop("cem")), **d)
 
+    def for_task(self, task) -> "FollowerConfig":
+        """These settings with the search and goal space left ``None`` set to ``task``'s kind's
+        (:data:`KIND_DEFAULTS`); the follower resolves its config so when it is fitted."""
+        kind = KIND_DEFAULTS[task.kind]
+        return replace(self, search=self.search or kind["search"], goal_space=self.goal_space or kind["goal_space"])
+
     def resolved(self, task) -> dict:
-        """:meth:`to_dict` with the encoder ``task`` gets and its complete settings (what a run depends on)."""
+        """:meth:`to_dict` of :meth:`for_task`, with the encoder ``task`` gets and its complete settings
+        (what a run depends on)."""
         name = self.encoder_for(task)
         cfg = self.encoder_config(name)
-        return {**self.to_dict(), "encoder": name, "encoder_config": None if cfg is None else asdict(cfg)}
+        return {**self.for_task(task).to_dict(), "encoder": name,
+                "encoder_config": None if cfg is None else asdict(cfg)}
 
     def encoder_for(self, task) -> str:
         """The encoder's name for ``task``: :attr:`encoder`, or the task's default."""

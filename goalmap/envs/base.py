@@ -114,6 +114,9 @@ class Environment:
     Stable-Baselines3's defaults), with ``source`` saying where they come from."""
     description: str = ""
     """One line for tables: what the arena is."""
+    alt_action_space: dict = field(default_factory=dict)
+    """What the new action space (``"alt"``, experiment E3) is, JSON-ready: recorded with E3's runs, so
+    that a changed new space makes new runs."""
 
     @property
     def limits(self) -> tuple[float, float]:

@@ -405,6 +405,7 @@ MASSPOINT = register_environment(Environment(
                         ppo_steps=100_000),
     },
     ppo={"source": "Stable-Baselines3 PPO defaults"},
+    alt_action_space={"action": "(turn, speed)", "speed": "in [0.5 v, 1.5 v]"},
     description="a point that moves forward at a fixed speed and turns (2-D, walls, 50 steps)",
 ))
 """MassPoint's record (registered on import)."""

@@ -50,7 +50,7 @@ def follower_config(method: str, profile: str):
     from goalmap.experiments.definitions import follower_config as profile_config
 
     _, distance, autoencoder = VARIANTS[method]
-    base = profile_config(profile)
+    base = profile_config(profile, goal_space="task", search="cem")  # E1's default when C1 ran, pinned
     encoders = {**base.encoders, "gru-autoencoder": {**base.encoders.get("gru-autoencoder", {}), **autoencoder}}
     return replace(base, distance=replace(base.distance, **distance), encoders=encoders)
 
@@ -110,15 +110,44 @@ def compare_with_e1(c1: list, e1: list) -> list[dict]:
             if not ref:
                 continue
             rc = mean_curve(ref)
+            at = {int(x): i for i, x in enumerate(rc["x"])}  # the reference's budgets (T1's go further)
             c = mean_curve(mine)
-            points = [{"steps": int(x), "mean": float(m), "e1_mean": float(rc["mean"][i]),
-                       "e1_low": float(rc["low"][i]), "e1_high": float(rc["high"][i])}
-                      for i, (x, m) in enumerate(zip(c["x"], c["mean"]))]
+            points = [{"steps": int(x), "mean": float(m), "e1_mean": float(rc["mean"][at[int(x)]]),
+                       "e1_low": float(rc["low"][at[int(x)]]), "e1_high": float(rc["high"][at[int(x)]])}
+                      for x, m in zip(c["x"], c["mean"]) if int(x) in at]
             rows.append({"task": task, "method": method, "n": len(mine),
                          "within": all(p["mean"] <= p["e1_high"] for p in points), "points": points,
                          "wall_s": float(np.mean([r["wall_time_s"] for r in mine])),
                          "e1_wall_s": float(np.mean([r["wall_time_s"] for r in ref]))})
     return rows
+
+
+def reference_runs(results_dir) -> list:
+    """The committed runs C1 and C2 are compared with, filed as E1's: per task, E1's runs of the method
+    they vary where E1 still runs it with the settings they started from (ours on the task's goal space
+    and the paper's uniform GEP; PPO with the arena's settings), else the runs of the same settings in T1
+    (its ``ours``) or P1 (its ``ppo``). E1's defaults moved after C1 and C2 ran (trajectory tasks: T1's
+    pick; PPO: P1's), and a variant is judged against what it varies."""
+    from goalmap.baselines.ppo import PPOConfig
+    from goalmap.experiments.results import load_results
+
+    def starts_from(r) -> bool:
+        s = r.get("settings", {})
+        if r["method"] == "ours":
+            return s.get("follower", {}).get("goal_space") == "task" and \
+                not s.get("exploration", {}).get("focus_fraction")
+        return s.get("ppo") == PPOConfig.for_task(make_task(r["task"])).to_dict()
+
+    out = []
+    for method, other in (("ours", "trajectory-goals"), ("ppo", "ppo-tuning")):
+        e1 = [r for r in load_results(results_dir, "data-efficiency") if r["method"] == method]
+        for task in sorted({r["task"] for r in e1}):
+            mine = [r for r in e1 if r["task"] == task and starts_from(r)]
+            if not mine:
+                mine = [{**r, "experiment": "data-efficiency"} for r in load_results(results_dir, other)
+                        if r["task"] == task and r["method"] == method and starts_from(r)]
+            out += mine
+    return out
 
 
 def with_e1(c1: list, e1: list) -> list:

@@ -48,7 +48,7 @@ def variant_settings(task_name: str, method: str, profile: str) -> dict:
 def run_cheap_ppo(task_name: str, method: str, seed: int, profile: str, cfg: CheapPPOConfig) -> list:
     """One variant on one task: E1's PPO curve with ``n_envs`` environments side by side."""
     from goalmap.baselines import ppo
-    from goalmap.experiments.definitions import _point
+    from goalmap.experiments.results import curve_point as _point
 
     if method not in VARIANTS:
         raise ValueError(f"method must be one of {tuple(VARIANTS)}, got {method!r}")

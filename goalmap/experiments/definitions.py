@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from goalmap.experiments.registry import Experiment, register_experiment
+from goalmap.experiments.results import curve_point as _point
 from goalmap.experiments.robustness import PerturbedStarts, perturbed_actor, perturbed_params
 from goalmap.tasks import make_task
 
@@ -164,17 +165,20 @@ def _perturbed_ours(follower, task, seed) -> dict:
     return perturbed_params(task, follower.policy_for(task.instructions, seed=seed), PERTURBED, seed)
 
 
-def _point(steps, scores, task, **extra):
-    scores = np.asarray(scores, dtype=np.float64)
-    return {"steps": int(steps), "score": float(scores.mean()), "success": float(task.success(scores).mean()),
-            "scores": scores.tolist(), **extra}
+def ppo_settings(task):
+    """PPO's settings in E1 to E3: experiment P1's pick for ``task``
+    (:func:`goalmap.experiments.ppo_tuning.tuned_config`; the arena's own where P1 has not run)."""
+    from goalmap.experiments.ppo_tuning import tuned_config
+
+    return tuned_config(task)
 
 
 def _ppo_curve(task, grid, seed) -> list:
-    """PPO trained on ``task`` for ``max(grid)`` steps, scored at every step count of ``grid``."""
+    """PPO (:func:`ppo_settings`) trained on ``task`` for ``max(grid)`` steps, scored at every step count
+    of ``grid``."""
     from goalmap.baselines import ppo
 
-    model = ppo.train(task, max(grid), seed=seed, eval_at=list(grid))
+    model = ppo.train(task, max(grid), seed=seed, eval_at=list(grid), config=ppo_settings(task))
     return _with_perturbed([_point(p["steps"], p["scores"], task) for p in model.curve], task, model, seed,
                            code_dim=model.spec["code_dim"])
 
@@ -195,12 +199,12 @@ def _bc_curve(task, demos_grid, seed) -> list:
 
 
 def run_data_efficiency(task_name: str, method: str, seed: int, profile: str, cfg: DataEfficiencyConfig) -> list:
-    from goalmap.exploration import explore
+    from goalmap.exploration import explore_for
 
     task = make_task(task_name)
     if method == "ours":
         demos = task.demonstrate(cfg.demos_per_instruction, seed)
-        buffer = explore(task, max(cfg.grid), seed=seed)
+        buffer = explore_for(task, max(cfg.grid), demos, seed=seed)
         return _follower_curve(task, buffer, demos, cfg.grid, seed, profile)
     if method == "ppo":
         return _ppo_curve(task, cfg.grid, seed)
@@ -210,14 +214,14 @@ def run_data_efficiency(task_name: str, method: str, seed: int, profile: str, cf
 
 
 def run_instruction_swap(task_name: str, method: str, seed: int, profile: str, cfg: InstructionSwapConfig) -> list:
-    from goalmap.exploration import explore
+    from goalmap.exploration import explore_for
 
     task = make_task(task_name)
     new_task = task.with_instructions("random-binary", seed=seed)  # 8-D codes, shuffled assignment
     pre = cfg.pretrain_steps
     if method == "ours":
-        buffer = explore(task, pre, seed=seed)
-        ours = follower(profile).fit(task, buffer, task.demonstrate(cfg.demos_per_instruction, seed), seed=seed)
+        demos = task.demonstrate(cfg.demos_per_instruction, seed)
+        ours = follower(profile).fit(task, explore_for(task, pre, demos, seed=seed), demos, seed=seed)
         all_new = new_task.demonstrate(max(cfg.adapt_demos), seed + 1000)
         rank = np.arange(len(all_new)) % max(cfg.adapt_demos)
         out = []
@@ -230,7 +234,8 @@ def run_instruction_swap(task_name: str, method: str, seed: int, profile: str, c
     if method == "ppo":
         from goalmap.baselines import ppo
 
-        model = ppo.train(task, pre, seed=seed, code_dim=max(task.code_dim, new_task.code_dim))
+        model = ppo.train(task, pre, seed=seed, code_dim=max(task.code_dim, new_task.code_dim),
+                          config=ppo_settings(task))
         model = ppo.train(new_task, max(cfg.ppo_adapt_grid), seed=seed, init=model,
                           eval_at=[0, *cfg.ppo_adapt_grid])
         return _with_perturbed([_point(p["steps"], p["scores"], new_task) for p in model.curve], new_task, model,
@@ -241,14 +246,14 @@ def run_instruction_swap(task_name: str, method: str, seed: int, profile: str, c
 
 
 def run_action_swap(task_name: str, method: str, seed: int, profile: str, cfg: ActionSwapConfig) -> list:
-    from goalmap.exploration import explore
+    from goalmap.exploration import explore_for
 
     task = make_task(task_name)
     alt = task.with_action_space("alt")
     if method == "ours":
-        ours = follower(profile).fit(task, explore(task, cfg.pretrain_steps, seed=seed),
-                                     task.demonstrate(cfg.demos_per_instruction, seed), seed=seed)
-        buffer = explore(alt, max(cfg.grid), seed=seed + 1)  # re-explore in the new action space only
+        demos = task.demonstrate(cfg.demos_per_instruction, seed)  # in the original space: observations only
+        ours = follower(profile).fit(task, explore_for(task, cfg.pretrain_steps, demos, seed=seed), demos, seed=seed)
+        buffer = explore_for(alt, max(cfg.grid), demos, seed=seed + 1)  # re-explore in the new action space only
         out = []
         for b in cfg.grid:
             head = buffer.head(b)
@@ -265,14 +270,14 @@ def run_action_swap(task_name: str, method: str, seed: int, profile: str, cfg: A
 
 
 def run_noise_ablation(task_name: str, method: str, seed: int, profile: str, cfg: NoiseAblationConfig) -> list:
-    from goalmap.exploration import explore
+    from goalmap.exploration import explore_for
 
     if not method.startswith("ours-sigma"):
         raise ValueError(f"method must be ours-sigma<value>, got {method!r}")
     sigma = float(method.removeprefix("ours-sigma"))
     task = make_task(task_name)
     demos = task.demonstrate(cfg.demos_per_instruction, seed)
-    buffer = explore(task, max(cfg.grid), noise=sigma, seed=seed)
+    buffer = explore_for(task, max(cfg.grid), demos, noise=sigma, seed=seed)
     return _follower_curve(task, buffer, demos, cfg.grid, seed, profile)
 
 
@@ -290,7 +295,6 @@ def method_settings(task_name: str, method: str, profile: str) -> dict:
     from dataclasses import asdict
 
     from goalmap.baselines.bc import BCConfig
-    from goalmap.baselines.ppo import PPOConfig
     from goalmap.exploration import GEPConfig
 
     task = make_task(task_name)
@@ -299,12 +303,18 @@ def method_settings(task_name: str, method: str, profile: str) -> dict:
     if method.startswith("ours"):
 
         out["follower"] = follower_config(profile).resolved(task)
-        out["exploration"] = GEPConfig().to_dict()
+        out["exploration"] = GEPConfig.for_task(task).to_dict()
     elif method == "ppo":
-        out["ppo"] = PPOConfig.for_task(task).to_dict()
+        out["ppo"] = ppo_settings(task).to_dict()
     elif method == "bc":
         out["bc"] = BCConfig().to_dict()
     return json.loads(json.dumps(out))
+
+
+def action_swap_settings(task_name: str, method: str, profile: str) -> dict:
+    """:func:`method_settings`, and what E3's new action space is (the arena's ``alt_action_space``)."""
+    return {**method_settings(task_name, method, profile),
+            "new_action_space": make_task(task_name).environment.alt_action_space}
 
 
 # -- the records ------------------------------------------------------------------------
@@ -335,7 +345,7 @@ ACTION_SWAP = register_experiment(Experiment(
     configs={"quick": ActionSwapConfig(pretrain_steps=2_000, grid=(500, 1_000, 2_000), demos_per_instruction=3,
                                        bc_demos=(1, 3)),
              "full": ActionSwapConfig(pretrain_steps=20_000)},
-    methods=METHODS, runner=run_action_swap, chapter="notebooks/08_action_swap", settings=method_settings,
+    methods=METHODS, runner=run_action_swap, chapter="notebooks/08_action_swap", settings=action_swap_settings,
 ))
 
 NOISE_ABLATION = register_experiment(Experiment(

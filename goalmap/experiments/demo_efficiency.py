@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from goalmap.experiments.definitions import _point, follower, method_settings
+from goalmap.experiments.definitions import _perturbed_ours, _point, follower, method_settings
 from goalmap.experiments.registry import Experiment, register_experiment
 from goalmap.tasks import make_task
 
@@ -38,25 +38,33 @@ class DemoEfficiencyConfig:
 
 
 def run_demo_efficiency(task_name: str, method: str, seed: int, profile: str, cfg: DemoEfficiencyConfig) -> list:
-    """Ours on one task: one buffer, ``Dist_phi`` trained on nested sets of demonstrations."""
-    from goalmap.exploration import explore
+    """Ours on one task: ``Dist_phi`` trained on nested sets of demonstrations, at a fixed GEP budget.
+
+    Where the method explores towards the demonstrations (trajectory tasks,
+    :func:`goalmap.exploration.explore_for`), each set gets its own buffer, explored towards that set
+    only, and its own fit; elsewhere one buffer and encoder serve every set and only ``Dist_phi`` is
+    retrained. The last point holds the robust evaluation (:data:`~goalmap.experiments.definitions.PERTURBED`).
+    """
+    from goalmap.exploration import GEPConfig, explore_for
 
     if method != "ours":
         raise ValueError(f"method must be 'ours', got {method!r}")
     task = make_task(task_name)
-    buffer = explore(task, cfg.explore_steps, seed=seed)
+    focused = GEPConfig.for_task(task).focus_fraction > 0
     top = int(max(cfg.demos))
     demos = task.demonstrate(top, seed)  # as BC's demo curve in E1: the same rows, the same subsets
     rank = np.arange(len(demos)) % top
     ours, out = None, []
     for n in sorted(set(cfg.demos)):
         sub = demos.subset(np.flatnonzero(rank < n))
-        if ours is None:
+        if ours is None or focused:
+            buffer = explore_for(task, cfg.explore_steps, sub, seed=seed)  # sees only these demonstrations
             ours = follower(profile).fit(task, buffer, sub, seed=seed)
         else:
             ours.fit_distance(task, sub, seed=seed)
         out.append(_point(sub.steps, ours.evaluate(task, seed=seed), task, demos=n,
                           steps_spent=int(buffer.steps)))
+    out[-1]["perturbed"] = _perturbed_ours(ours, task, seed)
     return out
 
 

@@ -164,14 +164,14 @@ def run_language(task_name: str, method: str, seed: int, profile: str, cfg: Lang
     from goalmap.baselines import bc
     from goalmap.experiments.definitions import PERTURBED, _follower_curve, _point, _with_perturbed
     from goalmap.experiments.robustness import perturbed_actor
-    from goalmap.exploration import explore
+    from goalmap.exploration import explore_for
 
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     onehot = make_task(task_name)
     demos = onehot.demonstrate(cfg.demos_per_instruction, seed)  # E1's demonstrations
     if method.startswith("ours"):
-        buffer = explore(onehot, max(cfg.grid), seed=seed)  # E1's exploration: its heads are E1's buffers
+        buffer = explore_for(onehot, max(cfg.grid), demos, seed=seed)  # E1's exploration: its heads are E1's buffers
         if method == "ours-onehot":
             return _follower_curve(onehot, buffer, demos, cfg.grid, seed, profile)
         task = english_task(task_name, seed, cfg.encoder, "none" if method == "ours-english-raw" else "lda-posterior")

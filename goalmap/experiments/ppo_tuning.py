@@ -81,7 +81,7 @@ def setting_settings(task_name: str, method: str, profile: str) -> dict:
 def run_ppo_tuning(task_name: str, method: str, seed: int, profile: str, cfg: PPOTuningConfig) -> list:
     """One setting on one task: PPO's curve along the grid."""
     from goalmap.baselines import ppo
-    from goalmap.experiments.definitions import _point
+    from goalmap.experiments.results import curve_point as _point
 
     task = make_task(task_name)
     config = ppo_config(task, method)

@@ -82,6 +82,16 @@ class Run:
                    record["config"], record.get("settings") or {})
 
 
+def curve_point(steps, scores, task, **extra) -> dict:
+    """One point of a curve: ``steps``, the mean ``score`` and ``success`` rate over ``scores`` (one per
+    instruction, by ``task``'s metric and threshold), the ``scores`` themselves, and ``extra`` fields."""
+    import numpy as np
+
+    scores = np.asarray(scores, dtype=np.float64)
+    return {"steps": int(steps), "score": float(scores.mean()), "success": float(task.success(scores).mean()),
+            "scores": scores.tolist(), **extra}
+
+
 def _finite(x) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 

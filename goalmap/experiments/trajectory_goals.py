@@ -39,7 +39,7 @@ from goalmap.tasks import make_task
 
 #: The variants: method name -> (FollowerConfig fields, GEPConfig fields).
 VARIANTS = {
-    "ours": ({}, {}),
+    "ours": ({"goal_space": "task", "search": "cem"}, {}),  # the paper's goal space, the library's default before T1
     "ours-latent": ({"goal_space": "latent", "search": "enumerate"}, {}),
     "ours-latent-cem": ({"goal_space": "latent", "search": "cem"}, {}),
     "ours-points": ({"goal_space": "points", "search": "enumerate"}, {}),
@@ -87,13 +87,9 @@ def explore_variant(task, method: str, budget_steps: int, demos, seed: int, *, p
     """A buffer explored as the variant ``method`` explores: the paper's GEP, or GEP focused towards
     ``demos`` (by their goals, or by their shapes with ``focus_points``)."""
     from goalmap.exploration import GEPConfig, explore
-    from goalmap.goal_spaces import point_features
 
     gep = GEPConfig(**VARIANTS[method][1])
-    focus = None
-    if gep.focus_fraction:
-        focus = point_features(demos.trajectories(), gep.focus_points) if gep.focus_points else task.goals(demos)
-    return explore(task, budget_steps, seed=seed, config=gep, focus_goals=focus, progress=progress)
+    return explore(task, budget_steps, seed=seed, config=gep, focus_goals=gep.focus_of(task, demos), progress=progress)
 
 
 def run_trajectory_goals(task_name: str, method: str, seed: int, profile: str, cfg: TrajectoryGoalsConfig) -> list:

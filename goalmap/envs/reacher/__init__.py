@@ -87,6 +87,7 @@ REACHER = register_environment(Environment(
     demo_config={"goal": DemoConfig(action_noise=0.1, waypoint_jitter=0.006, switch_radius=0.012),
                  "traj": DemoConfig(action_noise=0.05, waypoint_jitter=0.006, switch_radius=0.012)},
     demonstrator_settings=demonstrator_settings(),
+    alt_action_space={"ctrl": "ALT_MAP @ action", "ALT_MAP": ALT_MAP.tolist()},
     draw=draw,
     ticks=(-0.2, 0, 0.2),
     margin=0.13,

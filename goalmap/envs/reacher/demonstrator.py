@@ -118,6 +118,9 @@ def _cem_plan(pool, rcfg, targets, way, tgt, knots, samples, elites, iterations,
 
 @lru_cache(maxsize=64)
 def _plan_cached(action_space: str, targets: bytes, way: bytes, tgt: bytes, cfg: PlanConfig):
+    if action_space == "alt":  # the same torques, in the new space's actions: the same path exactly
+        actions, qs = _plan_cached("default", targets, way, tgt, cfg)
+        return np.linalg.solve(ALT_MAP, actions.T).T, qs
     targets = np.frombuffer(targets).reshape(-1, 2)
     way, tgt = np.frombuffer(way).reshape(1, 2), np.frombuffer(tgt).reshape(1, 2)
     rcfg = ReacherConfig(action_space=action_space)
@@ -142,7 +145,9 @@ def plan_reacher(action_space: str, targets, waypoint, target, cfg: PlanConfig =
 
     Found by the cross-entropy method over whole action sequences, scored by
     the trajectory metric in the simulator itself (a second, finer search
-    refines a plan that is not good enough); cached per layout.
+    refines a plan that is not good enough); cached per layout. In the new
+    action space the plan is the original space's, mapped through
+    :data:`~goalmap.envs.reacher.model.ALT_MAP` (same torques, same path).
     """
     as_bytes = lambda a: np.ascontiguousarray(a, dtype=np.float64).tobytes()  # noqa: E731
     return _plan_cached(action_space, as_bytes(targets), as_bytes(waypoint), as_bytes(target), cfg)

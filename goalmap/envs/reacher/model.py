@@ -102,8 +102,11 @@ class ReacherConfig:
 
 
 #: The new action space (ours): ctrl = ALT_MAP @ action, i.e. the two actuators
-#: swapped, the first negated, at half the gear.
-ALT_MAP = 0.5 * np.array([[0.0, -1.0], [1.0, 0.0]])
+#: swapped and the first negated, at full gear (a signed permutation, so every
+#: torque of the original space is still reachable). An earlier version also
+#: halved the gear, which left the 15-step trajectory task out of reach of the
+#: demonstrator (53% success against 97% at full gear).
+ALT_MAP = np.array([[0.0, -1.0], [1.0, 0.0]])
 
 
 def controls(cfg: ReacherConfig, action: np.ndarray) -> np.ndarray:
