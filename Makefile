@@ -28,7 +28,7 @@ notebooks: $(STAMP)
 # on the quick profile, one worker process per core (the cells of a notebook stay on one worker, in order).
 test: notebooks browser
 	GOALMAP_PROFILE=quick $(BIN)/python -m pytest tests notebooks/*.ipynb --nbval-lax -p no:cacheprovider \
-		-n auto --dist loadgroup
+		-n auto --dist loadgroup --durations=15
 
 # Unit tests only, without slow learning runs or notebooks.
 test-fast: $(STAMP)

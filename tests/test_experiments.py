@@ -210,3 +210,24 @@ def test_tuned_ppo_settings_are_the_committed_p1_pick():
     assert TUNED == {t: p["best"] for t, p in best_setting(p1).items()}
     task = make_task("reacher-goal")
     assert tuned_config(task) == ppo_config(task, TUNED["reacher-goal"])
+
+
+def test_full_results_whole_or_by_task(tmp_path, monkeypatch):
+    """The book reads committed full runs only when an experiment's (or, by task, a task's) are all there."""
+    import goalmap.experiments as gx
+
+    runs = plan_runs("demo-efficiency", "full")
+    monkeypatch.setattr(gx, "load_results_file", lambda p: {"path": p.name})
+    assert gx.full_results("demo-efficiency", results_dir=tmp_path) is None
+    assert gx.full_results("demo-efficiency", results_dir=tmp_path, by_task=True) is None
+    mine = [r for r in runs if r.task == "reacher-goal"]
+    for r in mine + [r for r in runs if r.task == "masspoint-goal"][:-1]:  # one task whole, one short of a run
+        r.path(tmp_path).parent.mkdir(parents=True, exist_ok=True)
+        r.path(tmp_path).write_text("{}")
+    assert gx.full_results("demo-efficiency", results_dir=tmp_path) is None
+    got = gx.full_results("demo-efficiency", results_dir=tmp_path, by_task=True)
+    assert [g["path"] for g in got] == [r.path(tmp_path).name for r in mine]
+    for r in runs:
+        r.path(tmp_path).parent.mkdir(parents=True, exist_ok=True)
+        r.path(tmp_path).write_text("{}")
+    assert len(gx.full_results("demo-efficiency", results_dir=tmp_path)) == len(runs)

@@ -68,21 +68,28 @@ def library_hash() -> str:
     return code_hash()
 
 
-def full_results(name: str, *, results_dir=None):
-    """The committed full-profile results of experiment ``name``, or ``None`` unless every run is there."""
+def full_results(name: str, *, results_dir=None, by_task: bool = False):
+    """The committed full-profile results of experiment ``name``, or ``None`` unless every run is there.
+
+    ``by_task``: the runs of every task all of whose runs are there (``None`` if no task's are)."""
     results_dir = _Path(results_dir) if results_dir is not None else PROJECT_ROOT / "results"
     runs = plan_runs(name, "full")
-    if all(r.path(results_dir).exists() for r in runs):
+    done = {t for t in dict.fromkeys(r.task for r in runs)
+            if all(r.path(results_dir).exists() for r in runs if r.task == t)}
+    if by_task:
+        runs = [r for r in runs if r.task in done]
+    if runs and all(r.task in done for r in runs):
         return [load_results_file(r.path(results_dir)) for r in runs]
     return None
 
 
 def results_for(name: str, *, profile: str | None = None, results_dir=None, scratch_dir=None,
-                jobs=None, progress: bool = True) -> tuple[list, str]:
+                jobs=None, progress: bool = True, by_task: bool = False) -> tuple[list, str]:
     """The results of experiment ``name`` for the book: ``(records, where)``.
 
     On the ``full`` profile, the committed full results in ``results_dir`` when
-    every run is there. Otherwise the ``quick`` profile is run live, into
+    every run is there (``by_task``: of the tasks all of whose runs are there,
+    when there is one). Otherwise the ``quick`` profile is run live, into
     ``scratch_dir/<library hash>`` (so that running the notebooks twice, as
     the tests and the book build do, computes them once per version of the
     code). ``where`` says which.
@@ -93,9 +100,11 @@ def results_for(name: str, *, profile: str | None = None, results_dir=None, scra
     results_dir = _Path(results_dir) if results_dir is not None else PROJECT_ROOT / "results"
     scratch_dir = _Path(scratch_dir) if scratch_dir is not None else PROJECT_ROOT / "_build" / "results"
     if profile == "full":
-        full = full_results(name, results_dir=results_dir)
+        full = full_results(name, results_dir=results_dir, by_task=by_task)
         if full is not None:
-            return full, f"full profile, results/{name}"
+            tasks = list(dict.fromkeys(r["task"] for r in full))
+            some = "" if len(tasks) == len(get_experiment(name).task_names("full")) else f" ({', '.join(tasks)})"
+            return full, f"full profile, results/{name}{some}"
     scratch = _Path(scratch_dir) / library_hash()
     runs = plan_runs(name, "quick")
     run_sweep(runs, execute, results_dir=scratch, jobs=jobs, progress=progress)
