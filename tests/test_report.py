@@ -172,3 +172,16 @@ def test_report_names_the_files_it_skips(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "skipped 2 results files" in out
     assert f"{path}: quick-profile result" in out and f"{broken}: not valid" in out
+
+
+def test_robustness_report_reads_the_final_points(tmp_path, monkeypatch):
+    assert report.robustness_report(tmp_path) == "No committed full run holds the robust evaluation yet."
+
+    def rec(seed, pert):
+        return {"experiment": "data-efficiency", "task": "masspoint-goal", "method": "bc", "seed": seed,
+                "curve": [{"steps": 136, "score": 0.1, "success": 0.8,
+                           "perturbed": {"score": pert, "success": 0.4}}]}
+
+    monkeypatch.setattr(report, "load_full_results", lambda d: ({"data-efficiency": [rec(0, 0.3), rec(1, 0.5)]}, {}))
+    table = report.robustness_report(tmp_path)
+    assert "`masspoint-goal`" in table and "0.400" in table and "(40%)" in table and "0.100" in table

@@ -298,3 +298,13 @@ def robustness_markdown(records: list) -> str:
             for r in robustness_table(records)]
     return markdown_table(["experiment", "task", "method", "seeds", "final budget", "fixed start",
                            f"perturbed starts (noise {PerturbedStarts().start_noise})"], body)
+
+
+def robustness_report(results_dir) -> str:
+    """:func:`robustness_markdown` of every (experiment, task, method) of the report whose full runs are
+    all in ``results_dir`` and hold the robust evaluation (a line saying so when none does)."""
+    records, _ = load_full_results(results_dir)
+    runs = [r for name in records for r in records[name]]
+    if not any("perturbed" in r["curve"][-1] for r in runs):
+        return "No committed full run holds the robust evaluation yet."
+    return robustness_markdown(runs)
