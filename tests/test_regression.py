@@ -34,8 +34,7 @@ def test_quick_runs_give_the_reference_curves_bit_for_bit(name):
     assert len(records) == sum(k.startswith(f"{name}/") for k in REFERENCE)
     for r in records:
         key = f"{r['experiment']}/{r['task']}/{r['method']}/s{r['seed']}"
-        primary = [{k: v for k, v in p.items() if k != "perturbed"} for p in r["curve"]]  # the paper's protocol
-        assert primary == REFERENCE[key], key
+        assert r["curve"] == REFERENCE[key], key  # the robust evaluation of the last point included
 
 
 @pytest.mark.slow
@@ -45,5 +44,4 @@ def test_a_committed_full_run_reruns_bit_for_bit(experiment, task, method, seed)
     committed = load_results_file(run.path(PROJECT_ROOT / "results"))
     assert committed["config"] == run.config
     curve = execute(run)
-    assert "perturbed" in curve[-1]  # the robust evaluation, which the committed runs predate
-    assert [{k: v for k, v in p.items() if k != "perturbed"} for p in curve] == committed["curve"]
+    assert "perturbed" in curve[-1] and curve == committed["curve"]  # the robust evaluation included
