@@ -31,7 +31,7 @@ def point_features(trajectories, k: int) -> np.ndarray:
     """``(n, 2k)``: ``k`` observations of each trajectory equally spaced in time over its steps ``0..T``."""
     obs, lengths = np.asarray(trajectories.obs, dtype=np.float64), np.asarray(trajectories.lengths)
     t = np.rint(np.linspace(0.0, 1.0, k)[None, :] * lengths[:, None]).astype(np.int64)  # (n, k)
-    return obs[np.arange(len(obs))[:, None], t].reshape(len(obs), -1)
+    return obs[np.arange(len(obs))[:, None], t].reshape(len(obs), k * obs.shape[-1])  # n = 0 gives (0, 2k)
 
 
 def embed(name: str, trajectories, *, task, encoder, points: int = 8) -> np.ndarray:

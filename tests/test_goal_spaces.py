@@ -29,6 +29,17 @@ def test_point_features_are_equally_spaced_in_time():
     assert f.tolist() == [[0, 1, 10, 11, 20, 21]]  # t = 0, 5, 10
     f = point_features(Trajectories(obs, np.array([4])), 3)
     assert f.tolist() == [[0, 1, 4, 5, 8, 9]]  # t = 0, 2, 4: only the steps taken
+    assert point_features(Trajectories(obs[:0], np.array([], np.int64)), 3).shape == (0, 6)
+
+
+def test_exploration_with_shape_targets_ends_on_a_round_where_nothing_fits():
+    # The last round's first candidate can overrun the budget: nothing of that round is stored,
+    # and the empty round's point features must still be a (0, 2k) block.
+    task = goalmap.make_task("masspoint-traj")
+    demos = task.demonstrate(2, seed=0)
+    from goalmap.exploration import explore_for
+    buffer = explore_for(task, 1_294, demos, seed=1)  # a budget whose last round stores nothing
+    assert 0 < buffer.steps <= 1_294
 
 
 @pytest.mark.parametrize("space, search", [("latent", "enumerate"), ("latent", "cem"), ("points", "enumerate"),
