@@ -129,7 +129,8 @@ def reference_runs(results_dir) -> list:
     (its ``ours``) or P1 (its ``ppo``). E1's defaults moved after C1 and C2 ran (trajectory tasks: T1's
     pick; PPO: P1's), and a variant is judged against what it varies."""
     from goalmap.baselines.ppo import PPOConfig
-    from goalmap.experiments.results import load_results
+    from goalmap.experiments.results import load_results, read_result
+    from goalmap.experiments.runner import plan_runs
 
     def starts_from(r) -> bool:
         s = r.get("settings", {})
@@ -138,9 +139,11 @@ def reference_runs(results_dir) -> list:
                 not s.get("exploration", {}).get("focus_fraction")
         return s.get("ppo") == PPOConfig.for_task(make_task(r["task"])).to_dict()
 
+    planned = [r.path(results_dir) for r in plan_runs("data-efficiency", "full")]
+    e1_runs = [read_result(p) for p in planned if p.exists()]  # the runs E1 plans, whatever else the folder holds
     out = []
     for method, other in (("ours", "trajectory-goals"), ("ppo", "ppo-tuning")):
-        e1 = [r for r in load_results(results_dir, "data-efficiency") if r["method"] == method]
+        e1 = [r for r in e1_runs if r["method"] == method]
         for task in sorted({r["task"] for r in e1}):
             mine = [r for r in e1 if r["task"] == task and starts_from(r)]
             if not mine:
