@@ -266,6 +266,11 @@ def test_page_numbers_and_the_paraphrase_check():
     assert numbers["l1-masspoint-goal-reached"] == "5,000 steps" and numbers["l1-masspoint-goal-holds"] == "yes"
     assert numbers["l1-reacher-traj-ours-english-composition"] == "n/a"  # a task the records do not hold
     assert numbers["l1-seeds"] == "2" and numbers["l1-budget"] == "5,000" and numbers["l1-level"] == "80%"
+    assert "not among these results" in numbers["l1-composition"]  # no trajectory task: said so, no number
+    traj = [{**r, "task": "masspoint-traj", "curve": [{**p, "splits": {**p["splits"], "composition": {
+        **p["splits"]["train"], "success": 0.25}}} if "splits" in p else p for p in r["curve"]]} for r in records]
+    line = page_numbers(records + traj)["l1-composition"]
+    assert line.startswith("on masspoint-traj ours succeeds on 25% of the held-out pairs") and "85%" in line
 
 
 def test_the_chapter_glues_every_number_it_cites():
