@@ -80,6 +80,11 @@ def test_robustness_table_reads_the_final_points():
                               "curve": [{"steps": 1, "score": 0.0}]}])
     assert [(r["method"], r["n"]) for r in rows] == [("bc", 1), ("ours", 2)]  # records without it are left out
     ours = rows[1]
-    assert ours["perturbed"] == pytest.approx(0.3) and ours["fixed"] == pytest.approx(0.1)
+    assert ours["split"] is None and ours["perturbed"] == pytest.approx(0.3) and ours["fixed"] == pytest.approx(0.1)
+    english = rec("ours-english", 0, 0.05, 0.6)  # perturbed on paraphrases: fixed-start numbers are theirs too
+    english["curve"][-1]["perturbed"]["split"] = "paraphrase"
+    english["curve"][-1]["splits"] = {"paraphrase": {"score": 0.25, "success": 0.7}}
+    (row,) = robustness_table([english])
+    assert row["split"] == "paraphrase" and row["fixed"] == 0.25 and row["fixed_success"] == 0.7
     low, high = ours["perturbed_interval"]
     assert low < 0.3 < high

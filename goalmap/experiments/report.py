@@ -281,9 +281,9 @@ def write_summary(results_dir, verdicts_: list | None = None, steps: list | None
     return path
 
 
-def robustness_markdown(records: list) -> str:
+def robustness_markdown(records: list, *, label=None) -> str:
     """:func:`goalmap.experiments.robustness.robustness_table` as Markdown: mean score ± half its
-    interval, and the success rate."""
+    interval, and the success rate; ``label(method)`` names the methods (default: the book's labels)."""
     from goalmap.experiments.robustness import PerturbedStarts, robustness_table
     from goalmap.plots.style import method_label
     from goalmap.tables import markdown_table
@@ -292,7 +292,9 @@ def robustness_markdown(records: list) -> str:
         half = "" if iv is None else f" ± {(iv[1] - iv[0]) / 2:.3f}"
         return f"{mean:.3f}{half} ({ok:.0%})"
 
-    body = [[r["experiment"], f"`{r['task']}`", method_label(r["method"]), r["n"], f"{r['steps']:,}",
+    body = [[r["experiment"], f"`{r['task']}`",
+             (label or method_label)(r["method"]) + ("" if r.get("split") is None else f", {r['split']} sentences"),
+             r["n"], f"{r['steps']:,}",
              cell(r["fixed"], r["fixed_interval"], r["fixed_success"]),
              cell(r["perturbed"], r["perturbed_interval"], r["perturbed_success"])]
             for r in robustness_table(records)]

@@ -98,8 +98,10 @@ def robustness_table(records: list) -> list[dict]:
     """Per (experiment, task, method) of ``records`` whose final point holds a robust evaluation: the final
     budget's mean score and success rate from the fixed start and from perturbed starts, over seeds.
 
-    Rows: ``{"experiment", "task", "method", "n", "steps", "fixed", "fixed_success", "perturbed",
-    "perturbed_success", "fixed_interval", "perturbed_interval"}`` (intervals: Student's t, 95%).
+    Rows: ``{"experiment", "task", "method", "split", "n", "steps", "fixed", "fixed_success", "perturbed",
+    "perturbed_success", "fixed_interval", "perturbed_interval"}`` (intervals: Student's t, 95%). An
+    English run's robust evaluation follows the sentences of one split (``split``, L1's paraphrases),
+    and its fixed-start numbers are then that split's; ``split`` is ``None`` for instructions.
     """
     from goalmap.experiments.judging import interval
 
@@ -107,14 +109,17 @@ def robustness_table(records: list) -> list[dict]:
     for r in records:
         last = r["curve"][-1]
         if "perturbed" in last:
-            groups.setdefault((r["experiment"], r["task"], r["method"]), []).append(last)
+            split = last["perturbed"].get("split")
+            fixed = last if split is None else last["splits"][split]  # the same sentences from the fixed start
+            groups.setdefault((r["experiment"], r["task"], r["method"], split), []).append((fixed, last))
     rows = []
-    for (experiment, task, method), points in sorted(groups.items()):
-        fixed = [p["score"] for p in points]
+    for (experiment, task, method, split), pairs in sorted(groups.items(), key=lambda kv: (*kv[0][:3], kv[0][3] or "")):
+        points = [last for _, last in pairs]
+        fixed = [f["score"] for f, _ in pairs]
         pert = [p["perturbed"]["score"] for p in points]
-        rows.append({"experiment": experiment, "task": task, "method": method, "n": len(points),
+        rows.append({"experiment": experiment, "task": task, "method": method, "split": split, "n": len(points),
                      "steps": points[0]["steps"], "fixed": float(np.mean(fixed)),
-                     "fixed_success": float(np.mean([p["success"] for p in points])),
+                     "fixed_success": float(np.mean([f["success"] for f, _ in pairs])),
                      "perturbed": float(np.mean(pert)),
                      "perturbed_success": float(np.mean([p["perturbed"]["success"] for p in points])),
                      "fixed_interval": interval(fixed)[1:], "perturbed_interval": interval(pert)[1:]})
