@@ -309,6 +309,7 @@ def test_language_figures():
     rows = split_table(_records())
     text = lplots.split_markdown(rows, label=lplots.label)
     assert "ours, English" in text and "| paraphrase |" in text
+    assert text.count("**masspoint-goal**") == 1 and text.count("| method |") == 2  # a table per task
     fig = lplots.figure_splits(rows, ["masspoint-goal", "reacher-goal"])
     assert isinstance(fig, Figure) and fig.get_figwidth() <= 6.7 + 1e-9
     task = english_task("masspoint-goal", 0)

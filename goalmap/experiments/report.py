@@ -281,9 +281,10 @@ def write_summary(results_dir, verdicts_: list | None = None, steps: list | None
     return path
 
 
-def robustness_markdown(records: list, *, label=None) -> str:
+def robustness_markdown(records: list, *, label=None, experiment: bool = True) -> str:
     """:func:`goalmap.experiments.robustness.robustness_table` as Markdown: mean score ± half its
-    interval, and the success rate; ``label(method)`` names the methods (default: the book's labels)."""
+    interval, and the success rate; ``label(method)`` names the methods (default: the book's labels);
+    ``experiment=False`` leaves out the experiment's column (records of one experiment)."""
     from goalmap.experiments.robustness import PerturbedStarts, robustness_table
     from goalmap.plots.style import method_label
     from goalmap.tables import markdown_table
@@ -292,11 +293,12 @@ def robustness_markdown(records: list, *, label=None) -> str:
         half = "" if iv is None else f" ± {(iv[1] - iv[0]) / 2:.3f}"
         return f"{mean:.3f}{half} ({ok:.0%})"
 
+    first = 0 if experiment else 1
     body = [[r["experiment"], f"`{r['task']}`",
              (label or method_label)(r["method"]) + ("" if r.get("split") is None else f", {r['split']} sentences"),
              r["n"], f"{r['steps']:,}",
              cell(r["fixed"], r["fixed_interval"], r["fixed_success"]),
-             cell(r["perturbed"], r["perturbed_interval"], r["perturbed_success"])]
+             cell(r["perturbed"], r["perturbed_interval"], r["perturbed_success"])][first:]
             for r in robustness_table(records)]
     return markdown_table(["experiment", "task", "method", "seeds", "final budget", "fixed start",
-                           f"perturbed starts (noise {PerturbedStarts().start_noise})"], body)
+                           f"perturbed starts (noise {PerturbedStarts().start_noise})"][first:], body)

@@ -113,16 +113,19 @@ def _cell(mean, ci, fmt) -> str:
 
 
 def split_markdown(rows, label=str) -> str:
-    """Rows of :func:`goalmap.experiments.language.split_table` as Markdown: per task, method and split, the
-    success rate and mean score with their 95% intervals, and how often a sentence's code lies nearest its
-    instruction's."""
+    """Rows of :func:`goalmap.experiments.language.split_table` as Markdown, one table per task under its
+    name (narrow enough for a column): per method and split, the success rate and mean score with their
+    95% intervals, and how often a sentence's code lies nearest its instruction's."""
     from goalmap.tables import markdown_table
 
-    body = [[f"`{r['task']}`", label(r["method"]), r["split"], f"{r['steps']:,}", r["n"],
-             _cell(r["success"], r["success_ci"], ".0%"), _cell(r["score"], r["score_ci"], ".3f"),
-             "" if r["accuracy"] is None else f"{r['accuracy']:.0%}"] for r in rows]
-    return markdown_table(["task", "method", "sentences", "steps", "seeds", "success [95% interval]",
-                           "mean score [95% interval]", "read right"], body)
+    out = []
+    for task in dict.fromkeys(r["task"] for r in rows):
+        body = [[label(r["method"]), r["split"], f"{r['steps']:,}", r["n"],
+                 _cell(r["success"], r["success_ci"], ".0%"), _cell(r["score"], r["score_ci"], ".3f"),
+                 "" if r["accuracy"] is None else f"{r['accuracy']:.0%}"] for r in rows if r["task"] == task]
+        out.append(f"**{task}**\n\n" + markdown_table(["method", "sentences", "steps", "seeds", "success [95% interval]",
+                                                        "mean score [95% interval]", "read right"], body))
+    return "\n\n".join(out)
 
 
 def draw_split_bars(ax, rows, task: str, *, splits=("train", "paraphrase", "new-words", "composition"),
