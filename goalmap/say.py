@@ -58,7 +58,7 @@ def save_language(task, path) -> Path:
     """Write ``path/language.json``: what rebuilds ``task``'s English instruction set. Returns its path."""
     spec = task._instruction_set_arg()  # the spec with its seed: the same sentences and codes
     if not isinstance(spec.encoder, str):
-        raise ValueError("only a named encoder can be saved (minilm or wordllama), not an encoder object")
+        raise ValueError("only a named encoder (goalmap.language.ENCODERS) can be saved, not an encoder object")
     record = {"format": FORMAT, "task": task.name, "spec": dataclasses.asdict(spec)}
     out = Path(path) / LANGUAGE_FILE
     write_bytes_atomic(out, json.dumps(record, indent=1, sort_keys=True).encode())
