@@ -13,6 +13,7 @@ from goalmap.exploration import (
     exploration_curve,
     exploration_curves,
     explore,
+    explore_for,
     random_search,
     with_phase,
 )
@@ -66,6 +67,9 @@ def test_smaller_budget_is_the_head_of_a_larger_one(masspoint):
         short = explore(masspoint, budget, seed=2, config=cfg)
         assert_identical(short, long.head(budget))
     assert_identical(random_search(masspoint, 2500, seed=2), random_search(masspoint, 6000, seed=2).head(2500))
+    traj = make_task("masspoint-traj")  # and with goals focused on the demonstrations (explore_for)
+    demos = traj.demonstrate(2, seed=0)
+    assert_identical(explore_for(traj, 1500, demos, seed=0), explore_for(traj, 3000, demos, seed=0).head(1500))
 
 
 def test_stored_entries_reproduce(masspoint, other_task):
