@@ -42,7 +42,8 @@ def test_every_cited_number_is_in_the_summary(page, section):
     text = (PROJECT_ROOT / page).read_text()
     cited = re.findall(r"\{glue:text\}`([^`]+)`", text if section is None else text[text.index(section):])
     assert cited, f"{page} cites no number"
-    missing = sorted(set(cited) - set(numbers))
+    on_page = set(re.findall(r'glue\("([^"]+)"', text))  # glued by the page's own code (e.g. a protocol's constants)
+    missing = sorted(set(cited) - set(numbers) - on_page)
     assert not missing, f"{page} cites numbers that results/summary.json does not give: {missing}"
 
 
