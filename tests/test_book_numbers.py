@@ -42,8 +42,9 @@ def test_every_cited_number_is_in_the_summary(page, section):
     text = (PROJECT_ROOT / page).read_text()
     cited = re.findall(r"\{glue:text\}`([^`]+)`", text if section is None else text[text.index(section):])
     assert cited, f"{page} cites no number"
-    on_page = set(re.findall(r'glue\("([^"]+)"', text))  # glued by the page's own code (e.g. a protocol's constants)
-    missing = sorted(set(cited) - set(numbers) - on_page)
+    # glued by the page's own code (a protocol's constants; f-string names match any value of their fields)
+    on_page = [re.sub(r"\\\{[^}]*\\\}", ".+", re.escape(name)) for name in re.findall(r'glue\(f?"([^"]+)"', text)]
+    missing = sorted(n for n in set(cited) - set(numbers) if not any(re.fullmatch(p, n) for p in on_page))
     assert not missing, f"{page} cites numbers that results/summary.json does not give: {missing}"
 
 

@@ -312,3 +312,16 @@ def robustness_report(results_dir) -> str:
     if not any("perturbed" in r["curve"][-1] for r in runs):
         return "No committed full run holds the robust evaluation yet."
     return robustness_markdown(runs)
+
+
+def robustness_by_method(results_dir, experiment: str = "data-efficiency") -> dict:
+    """``method -> (fixed-start success, perturbed-start success)`` at ``experiment``'s final budget, each the
+    mean over the tasks of :func:`goalmap.experiments.robustness.robustness_table`'s rates (what the
+    reproduction page's prose cites); empty when no full run of ``experiment`` holds the robust evaluation."""
+    from goalmap.experiments.robustness import robustness_table
+
+    records, _ = load_full_results(results_dir)
+    rows = robustness_table(records.get(experiment, []))
+    methods = sorted({r["method"] for r in rows})
+    return {m: (float(np.mean([r["fixed_success"] for r in rows if r["method"] == m])),
+                float(np.mean([r["perturbed_success"] for r in rows if r["method"] == m]))) for m in methods}
