@@ -323,14 +323,14 @@ def page_numbers(records: list, *, level: float = 0.8) -> dict:
             ("none within the grid" if c["reached"] is None else f"{c['reached']:,} steps")
         out[f"l1-{task}-worst"] = "n/a" if c is None or c["worst"] is None else f"{c['worst']:.0%}"
         out[f"l1-{task}-holds"] = "n/a" if c is None or c["holds"] is None else ("yes" if c["holds"] else "no")
-    traj = next((t for t in task_names() if t.endswith("-traj") and out[f"l1-{t}-ours-english-composition"] != "n/a"),
-                None)
+    trajs = [t for t in task_names() if t.endswith("-traj") and out[f"l1-{t}-ours-english-composition"] != "n/a"]
     out["l1-composition"] = (
-        f"on {traj} ours succeeds on {out[f'l1-{traj}-ours-english-composition']} of the held-out pairs' "
-        f"sentences, against {out[f'l1-{traj}-ours-english-train']} on the training sentences; ours on "
-        f"trajectory tasks is weak with one-hot codes too ({out[f'l1-{traj}-ours-onehot']}, chapter 6)."
-        if traj else
-        "the trajectory tasks' full runs are not among these results: they wait for the rerun of every "
-        "experiment with the trajectory tasks' new default (chapter 4). The quick profile runs one "
-        "(`goalmap experiment language --profile quick --task masspoint-traj`).")
+        "; ".join(f"on {t} ours succeeds on {out[f'l1-{t}-ours-english-composition']} of the held-out pairs' "
+                  f"sentences (read as the right instruction: {out[f'l1-{t}-ours-english-composition-read']}), "
+                  f"against {out[f'l1-{t}-ours-english-train']} on the training sentences and "
+                  f"{out[f'l1-{t}-ours-onehot']} with one-hot codes" for t in trajs) + "."
+        if trajs else
+        "the trajectory tasks' full runs are not among these results (not all of them are committed: "
+        "`goalmap experiment language --profile full --task masspoint-traj reacher-traj` makes them). The "
+        "quick profile runs one (`goalmap experiment language --profile quick --task masspoint-traj`).")
     return out
