@@ -16,6 +16,8 @@ from goalmap.experiments.language import (
     LanguageConfig,
     english_task,
     evaluate_splits,
+    pick_encoder,
+    reading_rates,
     run_language,
     split_table,
 )
@@ -24,6 +26,39 @@ from goalmap.language import EnglishInstructions, encoders
 pytest.importorskip("sentence_transformers", reason="the language extra (pip install 'goalmap[language]') is missing")
 
 TINY = LanguageConfig(grid=(500,), demos_per_instruction=1, sentences_per_demo=2)
+
+
+# -- the encoder L1 runs --------------------------------------------------------------------------
+def _rates(table):
+    return [{"task": t, "encoder": e, "split": "paraphrase", "read": r, "n": 10} for (t, e), r in table.items()]
+
+
+def test_pick_encoder_takes_an_encoder_only_where_it_reads_better_on_every_task():
+    both = _rates({("a", "minilm"): 0.9, ("a", "x"): 0.95, ("b", "minilm"): 0.8, ("b", "x"): 0.85})
+    assert pick_encoder(both) == "x"
+    one_task_worse = _rates({("a", "minilm"): 0.9, ("a", "x"): 0.99, ("b", "minilm"): 0.8, ("b", "x"): 0.8})
+    assert pick_encoder(one_task_worse) == "minilm"  # a tie is not better
+    two = _rates({("a", "minilm"): 0.5, ("a", "x"): 0.6, ("a", "y"): 0.7})
+    assert pick_encoder(two) == "y"  # the higher mean of those better everywhere
+    assert pick_encoder(_rates({("a", "minilm"): 0.5, ("a", "x"): 0.6})
+                        + [{"task": "a", "encoder": "x", "split": "train", "read": 0.0, "n": 1}]) == "x"
+    with pytest.raises(ValueError, match="rows"):
+        pick_encoder(_rates({("a", "x"): 0.6}))
+
+
+def test_reading_rates_read_every_held_out_split_and_the_training_sentences_right():
+    rows = reading_rates(["masspoint-goal"], encoders=("minilm",), seeds=[0])
+    by_split = {r["split"]: r for r in rows}
+    assert set(by_split) == {"train", "paraphrase", "new-words"}
+    assert by_split["train"]["read"] == 1.0  # the projection is fitted on them
+    assert all(0.0 <= r["read"] <= 1.0 and r["n"] > 0 for r in rows)
+
+
+@pytest.mark.slow
+def test_l1_runs_the_encoder_its_rule_picks():
+    rows = reading_rates()  # every task, both encoders, 5 seeds: what chapter 10 shows
+    assert LanguageConfig().encoder == pick_encoder(rows)
+    assert get_experiment("language").config("full").encoder == LanguageConfig().encoder
 
 
 # -- the record ------------------------------------------------------------------------------

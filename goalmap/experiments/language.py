@@ -2,7 +2,8 @@
 
 The paper's instructions are codes (one-hot, then random binary). L1 gives
 the same tasks English instructions (:mod:`goalmap.language`): a grammar's
-sentences, embedded by a sentence encoder (MiniLM by default), and asks
+sentences, embedded by a sentence encoder (L1 runs MiniLM and WordLlama side by side, by the rule of
+:func:`pick_encoder`; the library's default is MiniLM), and asks
 whether a follower trained on the training sentences follows sentences it
 never saw, split by how they differ (:data:`goalmap.language.SPLITS`):
 ``paraphrase`` (new sentence frames), ``new-words`` (held-out synonyms) and,
@@ -51,8 +52,8 @@ import numpy as np
 from goalmap.experiments.registry import Experiment, register_experiment
 from goalmap.tasks import make_task
 
-__all__ = ["LANGUAGE", "METHODS", "QUICK_TASKS", "LanguageConfig", "english_task", "evaluate_splits",
-           "paraphrase_check", "run_language", "split_table"]
+__all__ = ["ENCODER_CHOICES", "LANGUAGE", "METHODS", "QUICK_TASKS", "LanguageConfig", "english_task",
+           "evaluate_splits", "paraphrase_check", "pick_encoder", "reading_rates", "run_language", "split_table"]
 
 METHODS = ("ours-onehot", "ours-english", "ours-english-raw", "bc-onehot", "bc-english")
 #: The order splits are shown in.
@@ -71,8 +72,54 @@ class LanguageConfig:
     """Demonstrations per instruction (E1's), for ours and for BC."""
     sentences_per_demo: int = 16
     """Training sentences each demonstration is labelled with (one copy of the demonstration each)."""
-    encoder: str = "minilm"
-    """The sentence encoder (:data:`goalmap.language.ENCODERS`)."""
+    encoder: str = "minilm+wordllama"
+    """The sentence encoder (:data:`goalmap.language.ENCODERS`): the library's default is MiniLM; L1 runs
+    the joint code, picked by :func:`pick_encoder` from :func:`reading_rates` (sentences only, before any run)."""
+
+
+#: The encoders L1 chooses between (:func:`pick_encoder`): the library's default first.
+ENCODER_CHOICES = ("minilm", "minilm+wordllama")
+
+
+def reading_rates(task_names=None, *, encoders=ENCODER_CHOICES, seeds=range(5)) -> list[dict]:
+    """How often each encoder's codes are read as the right instruction, per task and split, before any run.
+
+    For every task and seed, the English instruction set is built as L1 builds it (its sentences drawn from
+    the seed, the instruction projection fitted on the training sentences only), and each held-out
+    sentence's code is read as the instruction whose code lies nearest (``accuracy`` of
+    :func:`evaluate_splits`). Needs no buffer, demonstration nor training. Rows: ``task``, ``encoder``,
+    ``split``, ``read`` (mean over ``seeds``), ``n`` (sentences per seed).
+    """
+    from goalmap.envs import task_names as all_tasks
+
+    rows = []
+    for name in task_names or all_tasks():
+        for encoder in encoders:
+            rates: dict[str, list] = {}
+            for seed in seeds:
+                task = english_task(name, seed, encoder)
+                for split in task.language.splits:
+                    codes, idx = task.language.split_codes(split)
+                    if len(idx):
+                        rates.setdefault(split, []).append((np.mean(_nearest_instruction(task, codes) == idx),
+                                                            len(idx)))
+            for split in sorted(rates, key=SPLIT_ORDER.index):
+                rows.append({"task": name, "encoder": encoder, "split": split,
+                             "read": float(np.mean([r for r, _ in rates[split]])), "n": int(rates[split][0][1])})
+    return rows
+
+
+def pick_encoder(rows: list[dict], *, default: str = ENCODER_CHOICES[0], split: str = "paraphrase") -> str:
+    """L1's encoder, by a rule fixed before its runs: the one that reads ``split``'s sentences right more
+    often than ``default`` on every task of ``rows`` (:func:`reading_rates`); if several do, the one of highest
+    mean rate over the tasks; if none does, ``default``."""
+    tasks = list(dict.fromkeys(r["task"] for r in rows))
+    rate = {(r["task"], r["encoder"]): r["read"] for r in rows if r["split"] == split}
+    if not tasks or any((t, default) not in rate for t in tasks):
+        raise ValueError(f"rows must hold the {split!r} rate of {default!r} on every task")
+    better = [e for e in dict.fromkeys(r["encoder"] for r in rows)
+              if e != default and all(rate.get((t, e), -1.0) > rate[(t, default)] for t in tasks)]
+    return max(better, key=lambda e: np.mean([rate[(t, e)] for t in tasks]), default=default)
 
 
 def english_task(task_name: str, seed: int, encoder: str = "minilm", projection: str = "lda-posterior"):
