@@ -185,5 +185,7 @@ def test_robustness_report_reads_the_final_points(tmp_path, monkeypatch):
     monkeypatch.setattr(report, "load_full_results", lambda d: ({"data-efficiency": [rec(0, 0.3), rec(1, 0.5)]}, {}))
     table = report.robustness_report(tmp_path)
     assert "`masspoint-goal`" in table and "0.400" in table and "(40%)" in table and "0.100" in table
+    assert table.startswith("**E1, ") and "(`data-efficiency`)" in table  # one table per experiment, titled
+    assert "| experiment |" not in table
     assert report.robustness_by_method(tmp_path) == {"bc": (0.8, 0.4)}
     assert report.robustness_by_method(tmp_path, "action-swap") == {}

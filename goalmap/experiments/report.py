@@ -306,12 +306,18 @@ def robustness_markdown(records: list, *, label=None, experiment: bool = True) -
 
 def robustness_report(results_dir) -> str:
     """:func:`robustness_markdown` of every (experiment, task, method) of the report whose full runs are
-    all in ``results_dir`` and hold the robust evaluation (a line saying so when none does)."""
+    all in ``results_dir`` and hold the robust evaluation, one table per experiment under its label and
+    title (a line saying so when no run holds it)."""
+    from goalmap.experiments.registry import get_experiment
+
     records, _ = load_full_results(results_dir)
-    runs = [r for name in records for r in records[name]]
-    if not any("perturbed" in r["curve"][-1] for r in runs):
-        return "No committed full run holds the robust evaluation yet."
-    return robustness_markdown(runs)
+    parts = []
+    for name, runs in records.items():
+        if any("perturbed" in r["curve"][-1] for r in runs):
+            exp = get_experiment(name)
+            parts.append(f"**{exp.label}, {exp.title.lower()}** (`{name}`)\n\n"
+                         + robustness_markdown(runs, experiment=False))
+    return "\n\n".join(parts) or "No committed full run holds the robust evaluation yet."
 
 
 def robustness_by_method(results_dir, experiment: str = "data-efficiency") -> dict:
