@@ -128,6 +128,29 @@ def test_a_trajectory_goals_run_records_the_oracle_below_the_follower(method):
         assert p["oracle"] <= p["score"] + 1e-9
 
 
+def test_other_layout_runs_e1s_ours_on_the_other_layout_with_the_oracle():
+    from goalmap.envs.layouts import OTHER_LAYOUTS
+    from goalmap.experiments import execute, get_experiment, plan_runs
+    from goalmap.experiments.other_layout import other_task
+
+    exp = get_experiment("other-layout")
+    assert exp.label == "T2" and exp.paper == "ours" and not exp.in_report
+    (run,) = plan_runs("other-layout", "quick", tasks=["masspoint-traj"], seeds=[0])
+    (e1,) = plan_runs("data-efficiency", "quick", tasks=["masspoint-traj"], methods=["ours"], seeds=[0])
+    assert run.settings["task"]["targets"] == OTHER_LAYOUTS["masspoint"]["targets"].tolist()
+    assert run.settings["task"] != e1.settings["task"]
+    assert {k: v for k, v in run.settings.items() if k != "task"} == \
+        {k: v for k, v in e1.settings.items() if k != "task"}  # E1's ours in every other setting
+    curve = execute(run)
+    assert [p["steps"] for p in curve] == [500, 1_000, 2_000]
+    for p in curve:
+        assert p["oracle"] <= p["score"] + 1e-9
+    with pytest.raises(ValueError, match="task_name"):
+        other_task("masspoint-goal")
+    task = other_task("reacher-traj")
+    assert np.allclose(task.targets, OTHER_LAYOUTS["reacher"]["targets"])
+
+
 def test_nearest_in_shape_picks_the_entry_most_like_the_demonstrations(traj):
     from goalmap.analysis import nearest_in_shape
 

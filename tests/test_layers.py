@@ -36,7 +36,7 @@ LAYERS = [
                      "goalmap.experiments.cheap_ppo", "goalmap.experiments.demo_efficiency",
                      "goalmap.experiments.judging", "goalmap.experiments.claims", "goalmap.experiments.ppo_tuning",
                      "goalmap.experiments.robustness", "goalmap.experiments.backends",
-                     "goalmap.experiments.language"}),
+                     "goalmap.experiments.language", "goalmap.experiments.other_layout"}),
     ("plots", {"goalmap.plots", "goalmap.plots."}),
     ("report, chapters and CLI", {"goalmap.experiments.report", "goalmap.experiments.chapter", "goalmap.cli",
                                   "goalmap.say", "goalmap", "goalmap.__main__"}),

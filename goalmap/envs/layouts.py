@@ -31,6 +31,17 @@ REACHER_TARGETS = _polar(0.15, [60, 120, 180, 240, 300])
 #: for a planner that knows the simulator; at 0.18 all but about one are.
 REACHER_WAYPOINTS = _polar(0.18, [90, 270])
 
+#: A second layout per trajectory task (ours), to check off the default layout a choice made on it
+#: (experiment T2, :mod:`goalmap.experiments.other_layout`). MassPoint: targets on a wider ring, two on
+#: the lower sides, waypoints just above the middle of the arena; Reacher: targets and waypoints turned
+#: to other angles. The scripted demonstrator succeeds on every instruction of both (measured over 20
+#: demonstrations per instruction: MassPoint all 20 on each; Reacher at least 15 on each, all 20 on 8 of 10).
+OTHER_LAYOUTS = {
+    "masspoint": {"targets": np.array([(-0.8, -0.4), (-0.55, 0.55), (0.0, 0.85), (0.55, 0.55), (0.8, -0.4)]),
+                  "waypoints": np.array([(-0.25, 0.0), (0.25, 0.0)])},
+    "reacher": {"targets": _polar(0.15, [30, 100, 170, 240, 310]), "waypoints": _polar(0.18, [135, 315])},
+}
+
 
 def validate_layout(
     points, *, name: str, low: float, high: float, start, min_start_distance: float,

@@ -94,7 +94,6 @@ def explore_variant(task, method: str, budget_steps: int, demos, seed: int, *, p
 
 def run_trajectory_goals(task_name: str, method: str, seed: int, profile: str, cfg: TrajectoryGoalsConfig) -> list:
     """One variant on one trajectory task: fit and follow at every budget, with the oracle beside."""
-    from goalmap.analysis import buffer_scores
     from goalmap.experiments.definitions import _follower_curve
 
     if method not in VARIANTS:
@@ -102,13 +101,21 @@ def run_trajectory_goals(task_name: str, method: str, seed: int, profile: str, c
     task = make_task(task_name)
     demos = task.demonstrate(cfg.demos_per_instruction, seed)
     buffer = explore_variant(task, method, max(cfg.grid), demos, seed)
-    def oracle(head):  # the best entry of this buffer, by the metric
+    return _follower_curve(task, buffer, demos, cfg.grid, seed, profile, config=_follower_config(method, profile),
+                           extra=oracle_of(task))
+
+
+def oracle_of(task):
+    """``extra(head)`` of a follower curve (``_follower_curve``): the best entry of the buffer ``head`` per
+    instruction of ``task``, by the task's metric (``oracle``, ``oracle_success``, ``oracle_scores``)."""
+    from goalmap.analysis import buffer_scores
+
+    def oracle(head):
         best = buffer_scores(task, head).min(axis=1)
         return {"oracle": float(best.mean()), "oracle_success": float(task.success(best).mean()),
                 "oracle_scores": best.tolist()}
 
-    return _follower_curve(task, buffer, demos, cfg.grid, seed, profile, config=_follower_config(method, profile),
-                           extra=oracle)
+    return oracle
 
 
 TRAJECTORY_GOALS = register_experiment(Experiment(

@@ -1,0 +1,76 @@
+"""Experiment T2 (ours, beyond the paper): the trajectory tasks' default follower on another layout.
+
+The trajectory tasks' defaults (the latent goal ``h``, search by enumeration,
+exploration focused on the demonstrations' shapes) were picked by T1
+(:mod:`goalmap.experiments.trajectory_goals`) on each arena's default layout.
+T2 runs the same method as Experiment 1's ``ours`` (the library's defaults,
+E1's demonstrations and exploration) on a second layout of each trajectory
+task (:data:`goalmap.envs.layouts.OTHER_LAYOUTS`), along T1's grid to 200k
+steps, and records the oracle of every buffer (the best entry by the task's
+metric), so the choice is measured off the layout it was made on.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+from goalmap.experiments.registry import Experiment, register_experiment
+from goalmap.tasks import make_task
+
+__all__ = ["OTHER_LAYOUT", "OtherLayoutConfig", "other_task", "run_other_layout"]
+
+METHODS = ("ours",)
+
+
+@dataclass(frozen=True)
+class OtherLayoutConfig:
+    """T2: T1's grid and demonstrations, for the default follower on the other layout."""
+
+    grid: tuple = (1_000, 2_000, 5_000, 10_000, 20_000, 50_000, 100_000, 200_000)
+    """GEP budgets at which the follower is fitted and scored (T1's)."""
+    demos_per_instruction: int = 5
+    """Demonstrations per instruction (observations only)."""
+
+
+def other_task(task_name: str):
+    """``task_name`` on its arena's other layout (:data:`goalmap.envs.layouts.OTHER_LAYOUTS`)."""
+    from goalmap.envs.layouts import OTHER_LAYOUTS
+
+    arena = task_name.split("-")[0]
+    if arena not in OTHER_LAYOUTS or not task_name.endswith("-traj"):
+        raise ValueError(f"task_name must be a trajectory task with another layout, got {task_name!r}")
+    return make_task(task_name, **OTHER_LAYOUTS[arena])
+
+
+def other_layout_settings(task_name: str, method: str, profile: str) -> dict:
+    """E1's settings of ``method`` (:func:`~goalmap.experiments.definitions.method_settings`), with the
+    other layout's task."""
+    from goalmap.experiments.definitions import method_settings
+
+    return json.loads(json.dumps({**method_settings(task_name, method, profile),
+                                  "task": other_task(task_name).identity()}))
+
+
+def run_other_layout(task_name: str, method: str, seed: int, profile: str, cfg: OtherLayoutConfig) -> list:
+    """E1's ``ours`` on the other layout of ``task_name``, with the oracle of every budget's buffer."""
+    from goalmap.experiments.definitions import _follower_curve
+    from goalmap.experiments.trajectory_goals import oracle_of
+    from goalmap.exploration import explore_for
+
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    task = other_task(task_name)
+    demos = task.demonstrate(cfg.demos_per_instruction, seed)
+    buffer = explore_for(task, max(cfg.grid), demos, seed=seed)
+    return _follower_curve(task, buffer, demos, cfg.grid, seed, profile, extra=oracle_of(task))
+
+
+OTHER_LAYOUT = register_experiment(Experiment(
+    name="other-layout", label="T2", title="The trajectory tasks' default on another layout", paper="ours",
+    x_label="GEP environment steps",
+    configs={"quick": OtherLayoutConfig(grid=(500, 1_000, 2_000), demos_per_instruction=3),
+             "full": OtherLayoutConfig()},
+    methods=METHODS, runner=run_other_layout, chapter="notebooks/04_following_instructions",
+    tasks=("masspoint-traj", "reacher-traj"), settings=other_layout_settings, in_report=False,
+))
