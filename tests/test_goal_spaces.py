@@ -213,3 +213,30 @@ def test_pick_default_applies_the_rule_written_before_the_runs():
     assert picked["default"] == "ours-latent" and picked["tied"] == ["ours-latent"]
     with pytest.raises(ValueError, match="no variant"):
         pick_default(recs("ours", 0.1, 0.3))
+
+
+def test_layout_table_sets_the_other_layout_beside_t1s_pick_each_with_its_own_oracle(tmp_path):
+    from goalmap import plots
+    from goalmap.experiments import thresholds
+    from goalmap.experiments.other_layout import layout_markdown, layout_table
+
+    t1 = [_t1_record(t, "ours-latent", s, (0.2, 0.08, 0.07), (0.1, 0.05, 0.04))
+          for t in ("masspoint-traj", "reacher-traj") for s in range(3)]
+    t1 += [_t1_record(t, "ours", s, (0.3, 0.2, 0.2), (0.1, 0.05, 0.04)) for t in ("masspoint-traj", "reacher-traj")
+           for s in range(3)]
+    t2 = [dict(_t1_record("masspoint-traj", "ours", s, (0.25, 0.09 + 0.01 * s, 0.08), (0.12, 0.03, 0.02)),
+               experiment="other-layout") for s in range(3)]
+    rows = {(r["layout"], r["method"]): r for r in layout_table(t2, t1)}
+    assert set(rows) == {("default", "ours"), ("default", "oracle"), ("other", "ours"), ("other", "oracle")}
+    assert rows[("default", "ours")]["score"][100_000] == pytest.approx(0.08)  # T1's pick, not its "ours"
+    assert rows[("other", "ours")]["score"][100_000] == pytest.approx(0.10)
+    assert rows[("other", "oracle")]["score"][100_000] == pytest.approx(0.03)  # T2's own buffers' oracle
+    assert rows[("other", "oracle")]["interval"][100_000] == pytest.approx((0.03, 0.03))
+    assert rows[("other", "ours")]["successes"][100_000] == pytest.approx(20 / 3)  # 0.09 and 0.10 within 0.1
+    assert all(r["task"] == "masspoint-traj" for r in rows.values())  # the tasks T2 ran
+    assert "| `masspoint-traj` | other | oracle | 3 |" in layout_markdown(t2, t1)
+    fig = plots.figure_other_layout(t2, [r for r in t1 if r["method"] == "ours-latent"], thresholds(),
+                                    save_to=tmp_path / "t2")
+    gids = {line.get_gid() for ax in fig.axes for line in ax.get_lines()}
+    assert {"curve-ours", "oracle", "default-layout", "threshold"} <= gids
+    assert (tmp_path / "t2.png").stat().st_size > 0

@@ -15,10 +15,12 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 
+import numpy as np
+
 from goalmap.experiments.registry import Experiment, register_experiment
 from goalmap.tasks import make_task
 
-__all__ = ["OTHER_LAYOUT", "OtherLayoutConfig", "other_task", "run_other_layout"]
+__all__ = ["OTHER_LAYOUT", "OtherLayoutConfig", "layout_markdown", "layout_table", "other_task", "run_other_layout"]
 
 METHODS = ("ours",)
 
@@ -74,3 +76,48 @@ OTHER_LAYOUT = register_experiment(Experiment(
     methods=METHODS, runner=run_other_layout, chapter="notebooks/04_following_instructions",
     tasks=("masspoint-traj", "reacher-traj"), settings=other_layout_settings, in_report=False,
 ))
+
+
+def layout_table(t2_records: list, t1_records: list, budgets=(10_000, 100_000, 200_000)) -> list[dict]:
+    """T2 beside T1's run of the same method on the default layout (T1's pick, :func:`pick_default`).
+
+    One row per (task, layout, ``"ours"`` or ``"oracle"``), the oracle being that of the same buffers (each
+    record's own): ``task``, ``layout`` (``"default"`` or ``"other"``), ``method``, ``n`` seeds, and per budget
+    ``b`` the mean score ``score[b]``, its 95% interval ``interval[b]`` (Student's t over seeds) and the mean
+    number of successful instructions ``successes[b]``.
+    """
+    from goalmap.experiments.judging import interval
+    from goalmap.experiments.trajectory_goals import pick_default
+
+    default = pick_default(t1_records)["default"] if t1_records else None
+    rows = []
+    for task in sorted({r["task"] for r in t2_records}):
+        for layout, recs in (("default", [r for r in t1_records if r["task"] == task and r["method"] == default]),
+                             ("other", [r for r in t2_records if r["task"] == task])):
+            for method, (score, ok) in (("ours", ("score", "success")), ("oracle", ("oracle", "oracle_success"))):
+                if not recs:
+                    continue
+                row = {"task": task, "layout": layout, "method": method, "n": len(recs),
+                       "score": {}, "interval": {}, "successes": {}}
+                for b in budgets:
+                    at = [next(p for p in r["curve"] if p["steps"] == b) for r in recs]
+                    mean, low, high = interval([p[score] for p in at])
+                    row["score"][b], row["interval"][b] = mean, (low, high) if len(at) > 1 else None
+                    row["successes"][b] = float(np.mean([p[ok] * len(p["scores"]) for p in at]))
+                rows.append(row)
+    return rows
+
+
+def layout_markdown(t2_records: list, t1_records: list, budgets=(10_000, 100_000, 200_000)) -> str:
+    """:func:`layout_table` as Markdown: mean score ± the half-width of its interval, and successes of 10."""
+    from goalmap.tables import markdown_table
+
+    body = []
+    for row in layout_table(t2_records, t1_records, budgets):
+        cells = []
+        for b in budgets:
+            iv = row["interval"][b]
+            span = "" if iv is None else f" ± {(iv[1] - iv[0]) / 2:.3f}"
+            cells.append(f"{row['score'][b]:.3f}{span}, {row['successes'][b]:.1f} ok")
+        body.append([f"`{row['task']}`", row["layout"], row["method"], row["n"], *cells])
+    return markdown_table(["task", "layout", "pick", "seeds"] + [f"{b // 1000}k steps" for b in budgets], body)

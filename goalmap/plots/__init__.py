@@ -29,6 +29,7 @@ from goalmap.plots.experiments import (
     draw_experiment_panel,
     draw_oracle,
     figure_experiment,
+    figure_other_layout,
     figure_steps_to_threshold,
     figure_trajectory_goals,
     legend_below,
@@ -66,7 +67,7 @@ __all__ = [
     "draw_experiment_panel", "draw_exploration_snapshots", "draw_followed", "draw_goal_metric", "draw_goals",
     "draw_heatmap", "draw_instruction_panels", "draw_oracle", "draw_picks", "draw_reconstructions", "draw_score_bars", "draw_seed_curve",
     "draw_traj_metric", "draw_trajectories", "draw_training_curves", "figure_experiment",
-    "figure_steps_to_threshold", "figure_trajectory_goals", "goal_grid", "goal_positions", "instruction_colors", "legend_below",
+    "figure_other_layout", "figure_steps_to_threshold", "figure_trajectory_goals", "goal_grid", "goal_positions", "instruction_colors", "legend_below",
     "markdown_table", "method_color", "method_label", "panel_grid", "plain_log_ticks", "record_text_sizes",
     "render_arena_rgb", "save_figure", "short_meaning", "use_book_style", "wrap_text",
 ]

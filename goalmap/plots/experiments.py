@@ -22,7 +22,7 @@ from goalmap.experiments.registry import get_experiment
 from goalmap.experiments.summary import group, mean_curve
 from goalmap.plots.style import BOOK_WIDTH_IN, method_color, method_label, save_figure
 
-__all__ = ["draw_experiment_panel", "draw_oracle", "figure_experiment", "figure_steps_to_threshold",
+__all__ = ["draw_experiment_panel", "draw_oracle", "figure_experiment", "figure_other_layout", "figure_steps_to_threshold",
            "figure_trajectory_goals", "legend_below", "panel_grid", "plain_log_ticks", "wrap_text"]
 
 
@@ -286,3 +286,23 @@ def figure_trajectory_goals(records, thresholds: dict, *, save_to=None):
     """Experiment T1's figure: every goal space's score against GEP steps, with the oracle as a line."""
     return figure_experiment(records, "trajectory-goals", thresholds, save_to=save_to, row_height=3.4,
                              overlay=lambda ax, task_name, recs: draw_oracle(ax, recs))
+
+
+def figure_other_layout(records, default_records, thresholds: dict, *, save_to=None):
+    """Experiment T2's figure: ours on the other layout against GEP steps, with the oracle of its buffers
+    (black, dash-dot) and, thin and grey, the same method's mean on the default layout (``default_records``,
+    T1's runs of it), where there are such records."""
+    from goalmap.experiments.trajectory_goals import oracle_curve
+
+    def overlay(ax, task_name, recs):
+        if not recs:
+            return
+        c = oracle_curve(recs)
+        ax.plot(c["x"], c["mean"], color="k", ls="-.", lw=1.4, label=f"oracle (n={len(recs)})", gid="oracle")
+        mine = [r for r in default_records if r["task"] == task_name]
+        if mine:
+            d = mean_curve(mine)
+            ax.plot(d["x"], d["mean"], color="0.55", lw=1.2, label=f"ours, default layout (n={len(mine)})",
+                    gid="default-layout")
+
+    return figure_experiment(records, "other-layout", thresholds, save_to=save_to, row_height=3.4, overlay=overlay)
