@@ -295,10 +295,12 @@ def test_page_numbers_and_the_paraphrase_check():
     mg = checks["masspoint-goal"]
     assert mg["reached"] == 5000 and mg["budgets"] == [5000] and mg["success"] == [pytest.approx(0.85)]
     assert mg["holds"] is True and paraphrase_check(records, level=0.9)[0]["holds"] is False
+    assert mg["onehot_at_worst"] == pytest.approx(0.85)  # one-hot's own success at that budget
     numbers = page_numbers(records)
     assert numbers["l1-masspoint-goal-ours-english-paraphrase"] == "85%"
     assert numbers["l1-masspoint-goal-ours-english-paraphrase-read"] == "90%"
     assert numbers["l1-masspoint-goal-reached"] == "5,000 steps" and numbers["l1-masspoint-goal-holds"] == "yes"
+    assert numbers["l1-masspoint-goal-onehot-at-worst"] == "85%"
     assert numbers["l1-reacher-traj-ours-english-composition"] == "n/a"  # a task the records do not hold
     assert numbers["l1-seeds"] == "2" and numbers["l1-budget"] == "5,000" and numbers["l1-level"] == "80%"
     assert "not among these results" in numbers["l1-composition"]  # no trajectory task: said so, no number

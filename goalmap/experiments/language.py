@@ -317,8 +317,9 @@ def paraphrase_check(records: list, *, split: str = "paraphrase", level: float =
     the mean success over seeds of ``method`` on ``split``.
 
     Rows: ``task``, ``reached`` (that first budget, ``None`` if never), ``budgets``, ``success`` (one mean
-    per budget), ``worst`` (their least, ``None`` without budgets) and ``holds`` (``worst >= level``;
-    ``None`` without budgets).
+    per budget), ``worst`` (their least, ``None`` without budgets), ``onehot_at_worst`` (one-hot codes' own
+    mean success at the budget of ``worst``: what a sentence read right can at best reach there) and
+    ``holds`` (``worst >= level``; ``None`` without budgets).
     """
     from goalmap.experiments.summary import mean_curve, steps_to_threshold
     from goalmap.experiments.summary import thresholds as task_thresholds
@@ -334,8 +335,11 @@ def paraphrase_check(records: list, *, split: str = "paraphrase", level: float =
         budgets = [p["steps"] for p in mine[0]["curve"] if reached is not None and p["steps"] >= reached]
         success = [float(np.mean([next(p for p in r["curve"] if p["steps"] == b)["splits"][split]["success"]
                                   for r in mine])) for b in budgets]
+        baseline = [float(np.mean([next((p["success"] for p in r["curve"] if p["steps"] == b), np.nan)
+                                   for r in onehot])) for b in budgets]
         worst = min(success) if success else None
         rows.append({"task": task, "reached": reached, "budgets": budgets, "success": success, "worst": worst,
+                     "onehot_at_worst": baseline[int(np.argmin(success))] if success else None,
                      "holds": None if worst is None else bool(worst >= level)})
     return rows
 
@@ -345,7 +349,7 @@ def page_numbers(records: list, *, level: float = 0.8) -> dict:
 
     ``l1-<task>-<method>-<split>``: the success rate at the method's last point (``"n/a"`` where the records
     hold none); ``l1-<task>-<method>-<split>-read``: how often a sentence's code lies nearest its instruction's;
-    ``l1-<task>-ours-onehot``: one-hot's success; ``l1-<task>-reached``, ``-worst``, ``-holds``:
+    ``l1-<task>-ours-onehot``: one-hot's success; ``l1-<task>-reached``, ``-worst``, ``-onehot-at-worst``, ``-holds``:
     :func:`paraphrase_check`; ``l1-level``, ``l1-seeds``, ``l1-budget`` (the last GEP budget).
     """
     from goalmap.envs import task_names
@@ -369,6 +373,8 @@ def page_numbers(records: list, *, level: float = 0.8) -> dict:
         out[f"l1-{task}-reached"] = "n/a" if c is None else \
             ("none within the grid" if c["reached"] is None else f"{c['reached']:,} steps")
         out[f"l1-{task}-worst"] = "n/a" if c is None or c["worst"] is None else f"{c['worst']:.0%}"
+        out[f"l1-{task}-onehot-at-worst"] = "n/a" if c is None or c["worst"] is None else \
+            f"{c['onehot_at_worst']:.0%}"
         out[f"l1-{task}-holds"] = "n/a" if c is None or c["holds"] is None else ("yes" if c["holds"] else "no")
     trajs = [t for t in task_names() if t.endswith("-traj") and out[f"l1-{t}-ours-english-composition"] != "n/a"]
     out["l1-composition"] = (
