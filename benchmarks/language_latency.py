@@ -11,7 +11,7 @@ Baseline, in the same process: a one-hot follower fitted on the same buffer
 and demonstrations, mapping one one-hot code to a policy with the same
 search; the ratio is what English adds. Printed: median wall time of
 ``--repeats`` runs (after a warm-up), the ratio, and whether encoding and
-mapping stay under the issue's target of 50 ms.
+mapping stay under our target of 50 ms.
 
     python benchmarks/language_latency.py [--repeats 30] [--budget-steps 10000]
 """

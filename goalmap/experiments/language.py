@@ -312,7 +312,7 @@ def split_table(records: list, *, budget: int | None = None) -> list[dict]:
 
 def paraphrase_check(records: list, *, split: str = "paraphrase", level: float = 0.8, method: str = "ours-english",
                      thresholds: dict | None = None) -> list[dict]:
-    """The issue's test, per task of ``records``: at every budget from which ours with one-hot codes stays
+    """The bar chapter 10 sets, per task of ``records``: at every budget from which ours with one-hot codes stays
     below the task's threshold (:func:`goalmap.experiments.summary.steps_to_threshold` of ``ours-onehot``),
     the mean success over seeds of ``method`` on ``split``.
 
