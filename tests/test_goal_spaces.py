@@ -218,6 +218,7 @@ def test_pick_default_applies_the_rule_written_before_the_runs():
 def test_layout_table_sets_the_other_layout_beside_t1s_pick_each_with_its_own_oracle(tmp_path):
     from goalmap import plots
     from goalmap.experiments import thresholds
+    from goalmap.experiments import other_layout
     from goalmap.experiments.other_layout import layout_markdown, layout_table
 
     t1 = [_t1_record(t, "ours-latent", s, (0.2, 0.08, 0.07), (0.1, 0.05, 0.04))
@@ -234,7 +235,18 @@ def test_layout_table_sets_the_other_layout_beside_t1s_pick_each_with_its_own_or
     assert rows[("other", "oracle")]["interval"][100_000] == pytest.approx((0.03, 0.03))
     assert rows[("other", "ours")]["successes"][100_000] == pytest.approx(20 / 3)  # 0.09 and 0.10 within 0.1
     assert all(r["task"] == "masspoint-traj" for r in rows.values())  # the tasks T2 ran
-    assert "| `masspoint-traj` | other | oracle | 3 |" in layout_markdown(t2, t1)
+    assert "| `masspoint-traj` | other, oracle | 0.120 ± " in layout_markdown(t2, t1)
+    numbers = other_layout.page_numbers(t2, t1)
+    assert numbers["t2-masspoint-traj-other-ours-100k"] == "0.100"
+    assert numbers["t2-masspoint-traj-default-oracle-ok-100k"] == "10.0"
+    assert numbers["t2-reacher-traj-other-ours-100k"] == "n/a"  # a task without T2 runs
+    import re
+
+    from goalmap.experiments import PROJECT_ROOT
+
+    cited = set(re.findall(r"\{glue:text\}`(t2-[^`]+)`",
+                           (PROJECT_ROOT / "notebooks" / "04_following_instructions.md").read_text()))
+    assert cited and cited <= set(numbers)  # chapter 4 cites only what page_numbers glues
     fig = plots.figure_other_layout(t2, [r for r in t1 if r["method"] == "ours-latent"], thresholds(),
                                     save_to=tmp_path / "t2")
     gids = {line.get_gid() for ax in fig.axes for line in ax.get_lines()}

@@ -52,6 +52,11 @@ def test_reading_rates_read_every_held_out_split_and_the_training_sentences_righ
     assert set(by_split) == {"train", "paraphrase", "new-words"}
     assert by_split["train"]["read"] == 1.0  # the projection is fitted on them
     assert all(0.0 <= r["read"] <= 1.0 and r["n"] > 0 for r in rows)
+    from goalmap.experiments.language import reading_markdown
+
+    table = reading_markdown(rows + [{**r, "encoder": "x", "read": 0.5} for r in rows])
+    assert "| task | encoder | paraphrase | new-words |" in table  # no composition column without one
+    assert "| `masspoint-goal` | `x` | 50% | 50% |" in table
 
 
 @pytest.mark.slow

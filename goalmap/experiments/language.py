@@ -53,7 +53,8 @@ from goalmap.experiments.registry import Experiment, register_experiment
 from goalmap.tasks import make_task
 
 __all__ = ["ENCODER_CHOICES", "LANGUAGE", "METHODS", "QUICK_TASKS", "LanguageConfig", "english_task",
-           "evaluate_splits", "paraphrase_check", "pick_encoder", "reading_rates", "run_language", "split_table"]
+           "evaluate_splits", "paraphrase_check", "pick_encoder", "reading_markdown", "reading_rates", "run_language",
+           "split_table"]
 
 METHODS = ("ours-onehot", "ours-english", "ours-english-raw", "bc-onehot", "bc-english")
 #: The order splits are shown in.
@@ -107,6 +108,17 @@ def reading_rates(task_names=None, *, encoders=ENCODER_CHOICES, seeds=range(5)) 
                 rows.append({"task": name, "encoder": encoder, "split": split,
                              "read": float(np.mean([r for r, _ in rates[split]])), "n": int(rates[split][0][1])})
     return rows
+
+
+def reading_markdown(rows: list[dict]) -> str:
+    """:func:`reading_rates` as a Markdown table: one row per (task, encoder), one column per held-out split."""
+    from goalmap.tables import markdown_table
+
+    splits = [s for s in ("paraphrase", "new-words", "composition") if any(r["split"] == s for r in rows)]
+    cell = {(r["task"], r["encoder"], r["split"]): f"{r['read']:.0%}" for r in rows}
+    pairs = dict.fromkeys((r["task"], r["encoder"]) for r in rows)
+    return markdown_table(["task", "encoder", *splits],
+                          [[f"`{t}`", f"`{e}`", *[cell.get((t, e, s), "") for s in splits]] for t, e in pairs])
 
 
 def pick_encoder(rows: list[dict], *, default: str = ENCODER_CHOICES[0], split: str = "paraphrase") -> str:

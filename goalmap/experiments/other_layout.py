@@ -20,7 +20,8 @@ import numpy as np
 from goalmap.experiments.registry import Experiment, register_experiment
 from goalmap.tasks import make_task
 
-__all__ = ["OTHER_LAYOUT", "OtherLayoutConfig", "layout_markdown", "layout_table", "other_task", "run_other_layout"]
+__all__ = ["OTHER_LAYOUT", "OtherLayoutConfig", "layout_markdown", "layout_table", "other_task", "page_numbers",
+           "run_other_layout"]
 
 METHODS = ("ours",)
 
@@ -109,7 +110,8 @@ def layout_table(t2_records: list, t1_records: list, budgets=(10_000, 100_000, 2
 
 
 def layout_markdown(t2_records: list, t1_records: list, budgets=(10_000, 100_000, 200_000)) -> str:
-    """:func:`layout_table` as Markdown: mean score ± the half-width of its interval, and successes of 10."""
+    """:func:`layout_table` as Markdown: mean score ± the half-width of its interval, and successes of 10
+    (the seeds are the same in every row: 5 on the full profile)."""
     from goalmap.tables import markdown_table
 
     body = []
@@ -119,5 +121,20 @@ def layout_markdown(t2_records: list, t1_records: list, budgets=(10_000, 100_000
             iv = row["interval"][b]
             span = "" if iv is None else f" ± {(iv[1] - iv[0]) / 2:.3f}"
             cells.append(f"{row['score'][b]:.3f}{span}, {row['successes'][b]:.1f} ok")
-        body.append([f"`{row['task']}`", row["layout"], row["method"], row["n"], *cells])
-    return markdown_table(["task", "layout", "pick", "seeds"] + [f"{b // 1000}k steps" for b in budgets], body)
+        body.append([f"`{row['task']}`", f"{row['layout']}, {row['method']}", *cells])
+    return markdown_table(["task", "layout, pick"] + [f"{b // 1000}k steps" for b in budgets], body)
+
+
+def page_numbers(t2_records: list, t1_records: list) -> dict:
+    """The numbers chapter 4 cites from :func:`layout_table`, as text (``"n/a"`` where there are no runs):
+    ``t2-<task>-<layout>-<ours|oracle>-100k`` and ``-200k`` (mean scores), ``-ok-100k`` (mean successes)."""
+    rows = {(r["task"], r["layout"], r["method"]): r for r in layout_table(t2_records, t1_records)}
+    out = {}
+    for task in OTHER_LAYOUT.tasks:
+        for layout in ("default", "other"):
+            for method in ("ours", "oracle"):
+                r, key = rows.get((task, layout, method)), f"t2-{task}-{layout}-{method}"
+                out[f"{key}-100k"] = "n/a" if r is None else f"{r['score'][100_000]:.3f}"
+                out[f"{key}-200k"] = "n/a" if r is None else f"{r['score'][200_000]:.3f}"
+                out[f"{key}-ok-100k"] = "n/a" if r is None else f"{r['successes'][100_000]:.1f}"
+    return out
