@@ -217,8 +217,7 @@ def test_pick_default_applies_the_rule_written_before_the_runs():
 
 def test_layout_table_sets_the_other_layout_beside_t1s_pick_each_with_its_own_oracle(tmp_path):
     from goalmap import plots
-    from goalmap.experiments import thresholds
-    from goalmap.experiments import other_layout
+    from goalmap.experiments import other_layout, thresholds
     from goalmap.experiments.other_layout import layout_markdown, layout_table
 
     t1 = [_t1_record(t, "ours-latent", s, (0.2, 0.08, 0.07), (0.1, 0.05, 0.04))

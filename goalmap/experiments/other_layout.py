@@ -112,16 +112,11 @@ def layout_table(t2_records: list, t1_records: list, budgets=(10_000, 100_000, 2
 def layout_markdown(t2_records: list, t1_records: list, budgets=(10_000, 100_000, 200_000)) -> str:
     """:func:`layout_table` as Markdown: mean score ± the half-width of its interval, and successes of 10
     (the seeds are the same in every row: 5 on the full profile)."""
+    from goalmap.experiments.trajectory_goals import budget_cells
     from goalmap.tables import markdown_table
 
-    body = []
-    for row in layout_table(t2_records, t1_records, budgets):
-        cells = []
-        for b in budgets:
-            iv = row["interval"][b]
-            span = "" if iv is None else f" ± {(iv[1] - iv[0]) / 2:.3f}"
-            cells.append(f"{row['score'][b]:.3f}{span}, {row['successes'][b]:.1f} ok")
-        body.append([f"`{row['task']}`", f"{row['layout']}, {row['method']}", *cells])
+    body = [[f"`{row['task']}`", f"{row['layout']}, {row['method']}", *budget_cells(row, budgets)]
+            for row in layout_table(t2_records, t1_records, budgets)]
     return markdown_table(["task", "layout, pick"] + [f"{b // 1000}k steps" for b in budgets], body)
 
 

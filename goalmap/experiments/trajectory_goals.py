@@ -177,17 +177,20 @@ def variant_markdown(records: list, budgets=(10_000, 100_000, 200_000)) -> str:
     mean number of successful instructions."""
     from goalmap.tables import markdown_table
 
-    rows = variant_table(records, budgets)
     head = ["task", "goal space", "seeds"] + [f"{b // 1000}k steps" for b in budgets]
-    body = []
-    for row in rows:
-        cells = []
-        for b in budgets:
-            iv = row["interval"][b]
-            span = "" if iv is None else f" ± {(iv[1] - iv[0]) / 2:.3f}"
-            cells.append(f"{row['score'][b]:.3f}{span}, {row['successes'][b]:.1f} ok")
-        body.append([f"`{row['task']}`", row["method"], row["n"], *cells])
+    body = [[f"`{row['task']}`", row["method"], row["n"], *budget_cells(row, budgets)]
+            for row in variant_table(records, budgets)]
     return markdown_table(head, body)
+
+
+def budget_cells(row: dict, budgets) -> list[str]:
+    """A row's cells per budget, as T1's and T2's tables show them: ``"mean ± half-interval, successes ok"``."""
+    cells = []
+    for b in budgets:
+        iv = row["interval"][b]
+        span = "" if iv is None else f" ± {(iv[1] - iv[0]) / 2:.3f}"
+        cells.append(f"{row['score'][b]:.3f}{span}, {row['successes'][b]:.1f} ok")
+    return cells
 
 
 #: Tie-breaking of :func:`pick_default`: cheaper first (no focus before focus, enumeration before CEM).
