@@ -309,10 +309,11 @@ def add_experiment_parser(sub) -> None:
                        epilog="experiments:\n" + "\n".join(lines) + f"\ntasks: {', '.join(task_names())}\n\n"
                               "example: goalmap experiment data-efficiency --profile quick --task masspoint-goal "
                               "--method ours --jobs 2\n"
-                              "         goalmap experiment all --profile full --dry-run",
+                              "         goalmap experiment paper --profile full --jobs 2 --dry-run",
                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("name", choices=(*experiment_names(), "all"), metavar="NAME",
-                   help=f"the experiment: {', '.join(experiment_names())}, or all (every one, in one sweep)")
+    p.add_argument("name", choices=(*experiment_names(), *SWEEPS), metavar="NAME",
+                   help=f"the experiment: {', '.join(experiment_names())}; or paper (the paper's experiments, "
+                        "those of the reproduction report, in one sweep), or all (every one, in one sweep)")
     p.add_argument("--profile", choices=("quick", "full"), default="quick", help="budgets (default: quick)")
     p.add_argument("--task", nargs="+", dest="tasks", default=None, metavar="TASK",
                    help=f"tasks (default: all of the experiment's; {', '.join(task_names())})")
@@ -339,15 +340,20 @@ def add_experiment_parser(sub) -> None:
                         "RESULTS/.fit-cache; a shared fit is the same fit, bit for bit)")
 
 
+#: The sweeps of several experiments: ``paper``, those of the reproduction report (the paper's); ``all``, every one.
+SWEEPS = ("paper", "all")
+
+
 def plan_all(name: str, profile: str, *, tasks=None, methods=None, seeds=None) -> list:
-    """The runs of experiment ``name``, or of every experiment for ``"all"`` (narrowed to the ``tasks``
-    and ``methods`` each experiment has; ``all`` with a task or method no experiment has is refused)."""
+    """The runs of experiment ``name``, or of every experiment of a sweep of :data:`SWEEPS` (``"paper"``:
+    the report's; ``"all"``: every one), narrowed to the ``tasks`` and ``methods`` each experiment has (a
+    sweep with a task or method none of its experiments has is refused)."""
     from goalmap.experiments import experiment_names, get_experiment, plan_runs
 
-    if name != "all":
+    if name not in SWEEPS:
         return plan_runs(name, profile, tasks=tasks, methods=methods, seeds=seeds)
     runs = []
-    for exp_name in experiment_names():
+    for exp_name in experiment_names(report=name == "paper"):
         exp = get_experiment(exp_name)
         t = [x for x in tasks if x in exp.task_names()] if tasks else None
         m = [x for x in methods if x in exp.methods] if methods else None
@@ -386,7 +392,7 @@ def run_experiment(args, out=None) -> int:
         paths = [r.path(args.results) for r in runs if r.run_id not in exc.failures]
     records = [load_results_file(p) for p in paths]
     for name in dict.fromkeys(r["experiment"] for r in records):
-        if args.name == "all":
+        if args.name in SWEEPS:
             print(f"\n{name}:", file=out)
         print(threshold_markdown([r for r in records if r["experiment"] == name]), file=out)
     if failed is not None:

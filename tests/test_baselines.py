@@ -175,6 +175,54 @@ def test_ppo_is_deterministic(tasks, name):
         np.testing.assert_array_equal(a.normalization.obs_mean, b.normalization.obs_mean)
 
 
+@pytest.mark.parametrize("n_envs", [1, 3])
+def test_batched_environments_are_dummyvecenv_bit_for_bit(tasks, n_envs):
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from goalmap.baselines.vec_env import InstructionVecEnv
+
+    for name, task in tasks.items():
+        ref = DummyVecEnv([lambda: InstructionEnv(task) for _ in range(n_envs)])
+        mine = InstructionVecEnv(task, n_envs)
+        ref.seed(7), mine.seed(7)
+        a, b = ref.reset(), mine.reset()
+        assert a.dtype == b.dtype and np.array_equal(a, b), name
+        rng, ends = np.random.default_rng(0), 0
+        for _ in range(500):  # random actions end many episodes, on walls and targets, and at the step limit
+            act = np.clip(rng.normal(0.0, 1.0, (n_envs, task.act_dim)), -1, 1).astype(np.float32)
+            (oa, ra, da, ia), (ob, rb, db, ib) = ref.step(act), mine.step(act)
+            for x, y in ((oa, ob), (ra, rb), (da, db)):
+                assert x.dtype == y.dtype and np.array_equal(x, y), name
+            for x, y in zip(ia, ib):
+                assert ("terminal_observation" in x) == ("terminal_observation" in y), name
+                if "terminal_observation" in x:
+                    assert np.array_equal(x["terminal_observation"], y["terminal_observation"]), name
+                    ends += 1
+        assert ends >= 5 * n_envs, name
+
+
+def test_batched_environments_refuse_a_noisy_start():
+    from goalmap.baselines.vec_env import InstructionVecEnv, batched
+
+    task = goalmap.make_task("masspoint-goal").with_start_noise(0.05)
+    assert not batched(task) and batched(goalmap.make_task("masspoint-goal"))
+    with pytest.raises(ValueError, match="cannot be stepped in a batch"):
+        InstructionVecEnv(task, 2)
+
+
+@pytest.mark.parametrize("name", ["masspoint-traj", "reacher-goal"])
+def test_ppo_trains_the_same_run_one_environment_at_a_time(tasks, name):
+    """The speed-ups (environments stepped as one, unchecked distributions) change no run."""
+    task = tasks[name]
+    config = replace(ppo.PPOConfig.for_task(task), **TINY_PPO)
+    fast = ppo.train(task, 400, seed=2, config=config, eval_at=[200, 400])
+    with ppo.reference_stepping():
+        ref = ppo.train(task, 400, seed=2, config=config, eval_at=[200, 400])
+    _assert_same_state(_state(fast.model), _state(ref.model))
+    assert fast.curve == ref.curve
+    assert torch.distributions.Distribution._validate_args  # restored after training
+
+
 def test_ppo_curve_is_what_a_shorter_budget_returns(tasks):
     task = tasks["masspoint-goal"]
     config = replace(ppo.MASSPOINT_PPO, **TINY_PPO)

@@ -99,6 +99,16 @@ def test_dry_run_lists_every_run_of_every_experiment_and_runs_nothing(tmp_path):
     assert code == 0 and "reacher" not in text and "data-efficiency" in text
 
 
+def test_the_paper_sweep_plans_the_reports_experiments_only(tmp_path):
+    code, text = _main("experiment", "paper", "--profile", "full", "--dry-run", "--jobs", "2",
+                       "--results", str(tmp_path / "r"))
+    report = experiment_names(report=True)
+    n = sum(len(plan_runs(name, "full")) for name in report)
+    assert code == 0 and f"{n} runs, 0 finished, {n} to do" in text
+    assert set(report) < set(experiment_names()) and "cheap-ppo" not in text
+    assert {line.split()[0] for line in text.splitlines()[2:] if line.strip() and "runs," not in line} == set(report)
+
+
 def test_experiment_all_runs_every_experiment_in_one_sweep(tmp_path):
     code, text = _main("experiment", "all", "--profile", "quick", "--task", "masspoint-goal", "--method", "bc",
                        "--seeds", "0", "--quiet", "--results", str(tmp_path))

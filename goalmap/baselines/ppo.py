@@ -34,6 +34,13 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 from tqdm import tqdm  # text bars: tqdm.auto warns in notebooks without ipywidgets
 
+from goalmap.baselines.vec_env import (
+    InstructionVecEnv,
+    batched,
+    fast_stepping,
+    reference_stepping,
+    unchecked_distributions,
+)
 from goalmap.baselines.wrapper import (
     InstructionEnv,
     check_task,
@@ -238,7 +245,11 @@ def _make_model(task: Task, config: PPOConfig, seed, code_dim: int):
         return InstructionEnv(task, code_dim=code_dim, charge_remaining=config.charge_remaining,
                               scale_by_horizon=config.scale_by_horizon, remaining_route=config.remaining_route)
 
-    venv = DummyVecEnv([make for _ in range(config.n_envs)])
+    if fast_stepping() and batched(task):  # DummyVecEnv's environments, bit for bit, stepped as one (vec_env)
+        venv = InstructionVecEnv(task, config.n_envs, code_dim=code_dim, charge_remaining=config.charge_remaining,
+                                 scale_by_horizon=config.scale_by_horizon, remaining_route=config.remaining_route)
+    else:
+        venv = DummyVecEnv([make for _ in range(config.n_envs)])
     if config.normalize_obs or config.normalize_reward:
         # as the zoo does for `normalize: true`: VecNormalize with the algorithm's gamma
         venv = VecNormalize(venv, norm_obs=config.normalize_obs, norm_reward=config.normalize_reward,
@@ -466,11 +477,12 @@ def train(task: Task, budget_steps: int, *, seed: int = 0, eval_every: int | Non
 
         # step 0 is scored before learn()'s first reset updates VecNormalize's statistics
         cb = _Evaluate(task, budget_steps, grid, follower_now, follower_now(), progress)
-        model.learn(total_timesteps=budget_steps, callback=cb)
+        with unchecked_distributions():
+            model.learn(total_timesteps=budget_steps, callback=cb)
         follower = follower_now()
         follower.curve = cb.curve
         return follower
 
 
 __all__ = ["EVAL_GRID", "MASSPOINT_PPO", "REACHER_PPO", "Normalization", "PPOConfig", "PPOFollower",
-           "eval_grid", "train"]
+           "eval_grid", "reference_stepping", "train"]

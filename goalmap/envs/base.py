@@ -117,6 +117,12 @@ class Environment:
     alt_action_space: dict = field(default_factory=dict)
     """What the new action space (``"alt"``, experiment E3) is, JSON-ready: recorded with E3's runs, so
     that a changed new space makes new runs."""
+    stepper: Callable | None = None
+    """``stepper(cfg, targets, n)``: ``n`` episodes stepped together, exactly as ``n`` of the arena's
+    environments would step them (``None``: the arena has none). The object has ``reset(rows) -> obs``
+    (``(len(rows), 2)`` float32: those rows start again) and ``step(actions) -> (obs, ended)`` (actions
+    ``(n, act_dim)`` clipped to [-1, 1]; ``ended``: the environment's own termination, not the step limit).
+    PPO's batched environments (:class:`goalmap.baselines.vec_env.InstructionVecEnv`) step through it."""
 
     @property
     def limits(self) -> tuple[float, float]:

@@ -375,6 +375,26 @@ def draw(ax, cfg: MassPointConfig):
     return start
 
 
+class MassPointStepper:
+    """``n`` MassPoint episodes stepped together, as ``n`` :class:`MassPointGoalEnv` step them (no start
+    noise): the record's :attr:`~goalmap.envs.Environment.stepper`."""
+
+    def __init__(self, cfg: MassPointConfig, targets, n: int):
+        if cfg.start_noise > 0:
+            raise ValueError("the batched stepper has no start noise (start_noise must be 0)")
+        self.cfg, self.targets = cfg, np.asarray(targets, dtype=np.float64)
+        self.pos, self.heading = start_states(cfg, n, None)
+
+    def reset(self, rows) -> np.ndarray:
+        pos, heading = start_states(self.cfg, len(rows), None)
+        self.pos[rows], self.heading[rows] = pos, heading
+        return self.pos[rows].astype(np.float32)
+
+    def step(self, actions: np.ndarray):
+        self.pos, self.heading, hit_wall, touched = step(self.cfg, self.targets, self.pos, self.heading, actions)
+        return self.pos.astype(np.float32), hit_wall | touched
+
+
 # -- the record ---------------------------------------------------------------------------
 
 def batch_rollout(cfg, targets, policy, params, rng=None):
@@ -407,5 +427,6 @@ MASSPOINT = register_environment(Environment(
     ppo={"source": "Stable-Baselines3 PPO defaults"},
     alt_action_space={"action": "(turn, speed)", "speed": "in [0.5 v, 1.5 v]"},
     description="a point that moves forward at a fixed speed and turns (2-D, walls, 50 steps)",
+    stepper=MassPointStepper,
 ))
 """MassPoint's record (registered on import)."""

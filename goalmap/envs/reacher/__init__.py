@@ -18,6 +18,9 @@ from __future__ import annotations
 
 from functools import lru_cache
 
+import mujoco
+import numpy as np
+
 from goalmap.envs.base import Budgets, DemoConfig, Environment, register_environment
 from goalmap.envs.layouts import REACHER_TARGETS, REACHER_WAYPOINTS
 from goalmap.envs.reacher.demonstrator import PlanConfig, demonstrator, plan_reacher
@@ -46,6 +49,39 @@ def pool() -> ReacherPool:
 def batch_rollout(cfg, targets, policy, params, rng=None):
     """A population of controllers at once (:meth:`ReacherPool.rollout`)."""
     return pool().rollout(cfg, targets, policy, params, rng)
+
+
+class ReacherStepper:
+    """``n`` arms stepped together through the pool (:meth:`ReacherPool.step`), as ``n``
+    :class:`ReacherGoalEnv` step them (no start noise): the record's
+    :attr:`~goalmap.envs.Environment.stepper`."""
+
+    def __init__(self, cfg: ReacherConfig, targets, n: int):
+        if cfg.start_noise > 0:
+            raise ValueError("the batched stepper has no start noise (start_noise must be 0)")
+        self.cfg, self.targets, self.pool = cfg, np.asarray(targets, dtype=np.float64), pool()
+        self.state = self.pool.start_states(cfg, n, None)
+        self._data = mujoco.MjData(self.pool.model)
+
+    def _tip(self, state) -> np.ndarray:
+        return fingertip(state[:, self.pool.qpos_slice], self.pool.lengths)
+
+    def reset(self, rows) -> np.ndarray:
+        self.state[rows] = self.pool.start_states(self.cfg, len(rows), None)
+        return self._tip(self.state[rows]).astype(np.float32)
+
+    def step(self, actions: np.ndarray):
+        # row by row in one MjData, as the environment steps (mujoco.rollout's threads cost more for a few rows)
+        m, d, spec, ctrl = self.pool.model, self._data, self.pool.spec, controls(self.cfg, actions)
+        for i in range(len(self.state)):
+            mujoco.mj_setState(m, d, self.state[i], spec)
+            d.qacc_warmstart[:] = 0.0
+            d.ctrl[:] = ctrl[i]
+            mujoco.mj_step(m, d, nstep=self.cfg.frame_skip)
+            mujoco.mj_getState(m, d, self.state[i], spec)
+        tip = self._tip(self.state)
+        _, touched = targets_touched(self.cfg, self.targets, tip)
+        return tip.astype(np.float32), touched
 
 
 def draw(ax, cfg: ReacherConfig):
@@ -101,6 +137,7 @@ REACHER = register_environment(Environment(
              learning_rate=0.000104019, gamma=0.9, gae_lambda=1.0, clip_range=0.3, ent_coef=7.52585e-08,
              vf_coef=0.950368, max_grad_norm=0.9, normalize_obs=True, normalize_reward=True),
     description="Gymnasium's two-link MuJoCo arm, observed through its fingertip (15 steps)",
+    stepper=ReacherStepper,
 ))
 """Reacher's record (registered on import)."""
 
