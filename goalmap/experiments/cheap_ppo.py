@@ -2,11 +2,14 @@
 
 E1's PPO steps one Gymnasium environment at a time, and every step pays a
 policy forward pass of its own: about a third of a full sweep's compute.
-C2 runs E1's PPO with ``n_envs`` environments side by side (Stable-Baselines3's
-``DummyVecEnv``: one batched forward pass for all of them per step), keeping
-the environment steps per update (``n_steps * n_envs``) and every other
-hyperparameter; it is compared with E1's committed ``ppo``
-(:func:`goalmap.experiments.cheap_follower.compare_with_e1`, the same rule as C1).
+C2 runs E1's PPO with ``n_envs`` environments side by side (one batched
+forward pass of the policy for all of them per step, and one step of the
+arena's batched stepper, :class:`goalmap.baselines.vec_env.InstructionVecEnv`),
+keeping the environment steps per update (``n_steps * n_envs``) and every
+other hyperparameter; it is compared with E1's committed ``ppo`` of the
+settings it starts from (:func:`goalmap.experiments.cheap_follower.compare_with_e1`,
+the same rule as C1): ``ppo-8envs`` from the arena's settings (E1's PPO when C2
+first ran), ``ppo-tuned-8envs`` from P1's pick (E1's PPO now).
 """
 
 from __future__ import annotations
@@ -17,8 +20,9 @@ from dataclasses import dataclass, replace
 from goalmap.experiments.registry import Experiment, register_experiment
 from goalmap.tasks import make_task
 
-#: The variants: method name -> environments side by side.
-VARIANTS = {"ppo-8envs": 8}
+#: The variants: method name -> (environments side by side, the settings they start from: ``"arena"``, the
+#: arena's own, as E1 ran PPO when C2 was first run; ``"tuned"``, P1's pick, as E1 runs it now).
+VARIANTS = {"ppo-8envs": (8, "arena"), "ppo-tuned-8envs": (8, "tuned")}
 
 
 @dataclass(frozen=True)
@@ -30,10 +34,13 @@ class CheapPPOConfig:
 
 
 def ppo_config(task, method: str):
-    """PPO's settings of variant ``method`` on ``task``: the arena's, with the steps per update kept."""
+    """PPO's settings of variant ``method`` on ``task``: the arena's or P1's (E1's now), with the steps per
+    update kept."""
     from goalmap.baselines.ppo import PPOConfig
+    from goalmap.experiments.definitions import ppo_settings
 
-    base, n = PPOConfig.for_task(task), VARIANTS[method]
+    n, start = VARIANTS[method]
+    base = PPOConfig.for_task(task) if start == "arena" else ppo_settings(task)
     if base.n_steps % n:
         raise ValueError(f"{n} environments do not divide the {base.n_steps} steps of an update")
     return replace(base, n_envs=n * base.n_envs, n_steps=base.n_steps // n)
