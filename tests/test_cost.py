@@ -139,21 +139,54 @@ def test_c1_is_compared_with_e1s_interval_at_every_budget():
     assert "6.0x" in comparison_markdown(c1, e1)
     both = with_e1(c1, e1)
     assert {r["experiment"] for r in both} == {"cheap-follower"} and len(both) == len(c1) + 3  # E1's ours only
+    # a C2 variant from P1's pick is judged against E1's PPO now ("ppo-tuned"), not the arena's ("ppo")
+    e1 += [rec("data-efficiency", "ppo-tuned", s, (0.5, 0.1 + 0.01 * s), 60.0) for s in range(3)]
+    c2 = [rec("cheap-ppo", "ppo-tuned-8envs", s, (0.5, 0.1), 30.0) for s in range(3)]
+    (row,) = compare_with_e1(c2, e1)
+    assert row["within"] and row["e1_wall_s"] == 60.0 and row["points"][1]["e1_mean"] == pytest.approx(0.11)
+    assert {r["method"] for r in with_e1(c2, e1)} == {"ppo-tuned-8envs", "ppo-tuned"}
 
 
 def test_c2_runs_ppo_with_several_envs_and_the_same_steps_per_update():
     from goalmap.baselines.ppo import PPOConfig
     from goalmap.experiments import execute
+    from goalmap.experiments.cheap_follower import reference_of
     from goalmap.experiments.cheap_ppo import ppo_config
+    from goalmap.experiments.definitions import ppo_settings
     from goalmap.tasks import make_task
 
     for name in ("masspoint-goal", "reacher-traj"):
         task = make_task(name)
-        base, cfg = PPOConfig.for_task(task), ppo_config(task, "ppo-8envs")
-        assert cfg.n_envs == 8 * base.n_envs and cfg.n_steps * cfg.n_envs == base.n_steps * base.n_envs
-        assert {k: v for k, v in cfg.to_dict().items() if k not in ("n_envs", "n_steps")} == \
-            {k: v for k, v in base.to_dict().items() if k not in ("n_envs", "n_steps")}
-    (run,) = plan_runs("cheap-ppo", "quick", tasks=["masspoint-goal"], seeds=[0])
+        for method, base in (("ppo-8envs", PPOConfig.for_task(task)), ("ppo-tuned-8envs", ppo_settings(task))):
+            cfg = ppo_config(task, method)
+            assert cfg.n_envs == 8 * base.n_envs and cfg.n_steps * cfg.n_envs == base.n_steps * base.n_envs
+            assert {k: v for k, v in cfg.to_dict().items() if k not in ("n_envs", "n_steps")} == \
+                {k: v for k, v in base.to_dict().items() if k not in ("n_envs", "n_steps")}
+    assert ppo_config(make_task("masspoint-goal"), "ppo-tuned-8envs") != ppo_config(make_task("masspoint-goal"),
+                                                                                      "ppo-8envs")  # P1 moved it
+    assert [reference_of(m) for m in ("ppo-8envs", "ppo-tuned-8envs", "ours-warm-short", "ours-default-short")] == \
+        ["ppo", "ppo-tuned", "ours", "ours-default"]
+    (run,) = plan_runs("cheap-ppo", "quick", tasks=["masspoint-goal"], methods=["ppo-8envs"], seeds=[0])
     assert run.settings["ppo"]["n_envs"] == 8
     curve = execute(run)
     assert [p["steps"] for p in curve] == [500, 1_000, 2_000] and all(p["score"] >= 0 for p in curve)
+
+
+def test_c1s_default_variants_vary_e1s_ours_in_their_fits_only():
+    from goalmap.experiments.cheap_follower import variant_settings
+    from goalmap.experiments.definitions import method_settings
+
+    for task in ("masspoint-goal", "reacher-traj"):
+        e1 = method_settings(task, "ours", "full")
+        for method, warm in (("ours-default-short", False), ("ours-default-warm-short", True)):
+            mine = variant_settings(task, method, "full")
+            assert mine["warm_start"] is warm and mine["exploration"] == e1["exploration"]
+            assert mine["task"] == e1["task"] and mine["demonstrator"] == e1["demonstrator"]
+            f, g = mine["follower"], e1["follower"]
+            fits = ("distance", "encoders", "encoder_config")
+            assert {k: v for k, v in f.items() if k not in fits} == {k: v for k, v in g.items() if k not in fits}
+            if task.endswith("traj"):
+                assert f["encoder_config"] == {**g["encoder_config"], "patience": 4}
+            assert {k: v for k, v in f["distance"].items() if k not in ("batches_per_epoch", "patience")} == \
+                {k: v for k, v in g["distance"].items() if k not in ("batches_per_epoch", "patience")}
+            assert (f["distance"]["batches_per_epoch"], f["distance"]["patience"]) == (50, 5)

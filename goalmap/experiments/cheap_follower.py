@@ -13,8 +13,15 @@ fits, on every task, and is compared with E1's committed ``ours``:
   mini-batches and stopped after 5 epochs without progress (from 100 and
   15), and ``f_traj`` stopped after 4 (from 10).
 
-A cheaper fit replaces the default only if, at every budget and on every
-task, its mean score lies within E1's 95% interval of ``ours`` or below it
+Both start from the settings E1 ran ours with when C1 was first run (the
+task's goal space, CEM, uniform GEP). Two more start from the method's
+defaults as E1 runs it now (T1's pick on the trajectory tasks: the latent
+goal space, enumeration, GEP focused towards the demonstrations):
+``ours-default-warm-short`` (warm starts and shorter fits) and
+``ours-default-short`` (shorter fits, each budget fitted from scratch).
+
+A cheaper fit replaces the default only if, at every budget, its mean score
+lies within E1's 95% interval of the ``ours`` it starts from, or below it
 (:func:`compare_with_e1`).
 """
 
@@ -28,10 +35,16 @@ import numpy as np
 from goalmap.experiments.registry import Experiment, register_experiment
 from goalmap.tasks import make_task
 
-#: The variants: method name -> (warm start, DistanceConfig fields, autoencoder fields).
+_SHORT = ({"batches_per_epoch": 50, "patience": 5}, {"patience": 4})
+
+#: The variants: method name -> (warm start, DistanceConfig fields, autoencoder fields, the settings they
+#: start from: ``"paper"``, the task's goal space, CEM and uniform GEP, as E1 ran ours when C1 was first
+#: run; ``"default"``, the method's defaults as E1 runs them now, T1's pick on trajectory tasks).
 VARIANTS = {
-    "ours-warm": (True, {}, {}),
-    "ours-warm-short": (True, {"batches_per_epoch": 50, "patience": 5}, {"patience": 4}),
+    "ours-warm": (True, {}, {}, "paper"),
+    "ours-warm-short": (True, *_SHORT, "paper"),
+    "ours-default-warm-short": (True, *_SHORT, "default"),
+    "ours-default-short": (False, *_SHORT, "default"),
 }
 
 
@@ -49,8 +62,9 @@ def follower_config(method: str, profile: str):
     """The follower's settings of variant ``method`` on ``profile``."""
     from goalmap.experiments.definitions import follower_config as profile_config
 
-    _, distance, autoencoder = VARIANTS[method]
-    base = profile_config(profile, goal_space="task", search="cem")  # E1's default when C1 ran, pinned
+    _, distance, autoencoder, start = VARIANTS[method]
+    # E1's default when C1 first ran, pinned; or the defaults now
+    base = profile_config(profile, goal_space="task", search="cem") if start == "paper" else profile_config(profile)
     encoders = {**base.encoders, "gru-autoencoder": {**base.encoders.get("gru-autoencoder", {}), **autoencoder}}
     return replace(base, distance=replace(base.distance, **distance), encoders=encoders)
 
@@ -64,20 +78,23 @@ def variant_settings(task_name: str, method: str, profile: str) -> dict:
            "demonstrator": {**asdict(task.demo_config), **task.environment.demonstrator_settings},
            "follower": follower_config(method, profile).resolved(task),
            "warm_start": VARIANTS[method][0],
-           "exploration": GEPConfig().to_dict()}
+           "exploration": (GEPConfig() if VARIANTS[method][3] == "paper" else GEPConfig.for_task(task)).to_dict()}
     return json.loads(json.dumps(out))
 
 
 def run_cheap_follower(task_name: str, method: str, seed: int, profile: str, cfg: CheapFollowerConfig) -> list:
     """One variant on one task: E1's ours curve with the variant's fits."""
     from goalmap.experiments.definitions import _follower_curve
-    from goalmap.exploration import explore
+    from goalmap.exploration import explore, explore_for
 
     if method not in VARIANTS:
         raise ValueError(f"method must be one of {tuple(VARIANTS)}, got {method!r}")
     task = make_task(task_name)
     demos = task.demonstrate(cfg.demos_per_instruction, seed)  # as E1: the same demos and buffer per seed
-    buffer = explore(task, max(cfg.grid), seed=seed)
+    if VARIANTS[method][3] == "paper":
+        buffer = explore(task, max(cfg.grid), seed=seed)
+    else:
+        buffer = explore_for(task, max(cfg.grid), demos, seed=seed)
     return _follower_curve(task, buffer, demos, cfg.grid, seed, profile, config=follower_config(method, profile),
                            warm=VARIANTS[method][0])
 
@@ -94,7 +111,8 @@ CHEAP_FOLLOWER = register_experiment(Experiment(
 
 def compare_with_e1(c1: list, e1: list) -> list[dict]:
     """Per (task, variant): each budget's mean score against E1's mean and 95% interval of the method it
-    varies (``ours`` for ``ours-warm``, ``ppo`` for ``ppo-8envs``: the name's first part).
+    varies (:func:`reference_of`: ``ours`` for ``ours-warm``, ``ppo`` for ``ppo-8envs``, ``ppo-tuned`` for
+    ``ppo-tuned-8envs``).
 
     Returns rows ``{"task", "method", "n", "within" (bool: at every budget, the variant's mean is at most
     the upper end of E1's interval), "points": [{"steps", "mean", "e1_mean", "e1_low", "e1_high"}],
@@ -105,7 +123,7 @@ def compare_with_e1(c1: list, e1: list) -> list[dict]:
     rows = []
     for task in sorted({r["task"] for r in c1}):
         for method in dict.fromkeys(r["method"] for r in c1 if r["task"] == task):
-            ref = [r for r in e1 if r["task"] == task and r["method"] == method.split("-")[0]]
+            ref = [r for r in e1 if r["task"] == task and r["method"] == reference_of(method)]
             mine = [r for r in c1 if r["task"] == task and r["method"] == method]
             if not ref:
                 continue
@@ -150,14 +168,30 @@ def reference_runs(results_dir) -> list:
                 mine = [{**r, "experiment": "data-efficiency"} for r in load_results(results_dir, other)
                         if r["task"] == task and r["method"] == method and starts_from(r)]
             out += mine
-    return out
+    # E1's ours and PPO as it runs them now (T1's and P1's picks): the reference of the variants that start
+    # from them
+    return out + [{**r, "method": {"ours": "ours-default", "ppo": "ppo-tuned"}[r["method"]]} for r in e1_runs
+                  if r["method"] in ("ours", "ppo")]
+
+
+def reference_of(method: str) -> str:
+    """The method of :func:`reference_runs` a C1 or C2 variant is compared with: ``ours`` (C1 from the
+    paper's settings) or ``ours-default`` (from the defaults, E1's ours now); ``ppo`` (C2 from the arena's
+    settings) or ``ppo-tuned`` (from P1's pick, E1's PPO now)."""
+    from goalmap.experiments.cheap_ppo import VARIANTS as PPO_VARIANTS
+
+    if method in PPO_VARIANTS:
+        return "ppo" if PPO_VARIANTS[method][1] == "arena" else "ppo-tuned"
+    if method in VARIANTS:
+        return "ours" if VARIANTS[method][3] == "paper" else "ours-default"
+    return method.split("-")[0]
 
 
 def with_e1(c1: list, e1: list) -> list:
     """``records`` of C1 (or C2) with E1's runs of the method they vary on the same tasks, filed under
     theirs (for one figure)."""
     tasks, exp = {r["task"] for r in c1}, c1[0]["experiment"] if c1 else "cheap-follower"
-    base = {r["method"].split("-")[0] for r in c1}
+    base = {reference_of(r["method"]) for r in c1}
     return list(c1) + [{**r, "experiment": exp} for r in e1 if r["method"] in base and r["task"] in tasks]
 
 

@@ -20,9 +20,10 @@ VARIANT_COLORS = {"ours-sigma0.01": "#9ecae1", "ours-sigma0.1": "#1f77b4", "ours
                   "ours-latent": "#17becf", "ours-latent-cem": "#9467bd", "ours-points": "#8c564b",
                   "ours-latent-focus": "#e377c2", "ours-latent-shapefocus": "#7b4173",
                   # the cheaper fits of experiment C1 (goalmap.experiments.cheap_follower)
-                  "ours-warm": "#bcbd22", "ours-warm-short": "#ff9896",
+                  "ours-warm": "#bcbd22", "ours-warm-short": "#ff9896", "ours-default": "#08306b",
+                  "ours-default-warm-short": "#c5b0d5", "ours-default-short": "#98df8a",
                   # PPO with several environments side by side (experiment C2)
-                  "ppo-8envs": "#8c4a00",
+                  "ppo-8envs": "#8c4a00", "ppo-tuned": "#d62728", "ppo-tuned-8envs": "#f7b6d2",
                   # PPO's settings of experiment P1 (goalmap.experiments.ppo_tuning), in oranges and browns
                   "ppo-lr-x3": "#e6550d", "ppo-lr-div3": "#fdae6b", "ppo-nsteps-div4": "#a63603",
                   "ppo-ent0.01": "#fdd0a2", "ppo-lr-x3-nsteps-div4": "#7f2704"}
@@ -33,7 +34,11 @@ METHOD_LABELS = {"ours": "ours", "ppo": "PPO", "bc": "BC", "random": "random",
                  "ours-points": "ours, 8 points", "ours-latent-focus": "ours, latent h, focused GEP",
                  "ours-latent-shapefocus": "ours, latent h, GEP focused by shape",
                  "ours-warm": "ours, warm starts", "ours-warm-short": "ours, warm starts, shorter fits",
-                 "ppo-8envs": "PPO, 8 environments",
+                 "ours-default": "ours, defaults now (E1's)",
+                 "ours-default-warm-short": "ours, defaults now, warm starts, shorter fits",
+                 "ours-default-short": "ours, defaults now, shorter fits",
+                 "ppo-8envs": "PPO, 8 environments", "ppo-tuned": "PPO, P1's pick (E1's)",
+                 "ppo-tuned-8envs": "PPO, P1's pick, 8 environments",
                  "ppo-lr-x3": "PPO, learning rate x3", "ppo-lr-div3": "PPO, learning rate /3",
                  "ppo-nsteps-div4": "PPO, steps per update /4", "ppo-ent0.01": "PPO, entropy bonus 0.01",
                  "ppo-lr-x3-nsteps-div4": "PPO, learning rate x3, steps per update /4"}
