@@ -58,13 +58,21 @@ class CheapFollowerConfig:
     """Demonstrations per instruction (observations only)."""
 
 
-def follower_config(method: str, profile: str):
-    """The follower's settings of variant ``method`` on ``profile``."""
+def base_follower_config(method: str, profile: str):
+    """The follower's settings variant ``method`` starts from on ``profile``: E1's when C1 first ran (the
+    task's goal space and CEM, pinned), or the method's defaults."""
     from goalmap.experiments.definitions import follower_config as profile_config
 
-    _, distance, autoencoder, start = VARIANTS[method]
-    # E1's default when C1 first ran, pinned; or the defaults now
-    base = profile_config(profile, goal_space="task", search="cem") if start == "paper" else profile_config(profile)
+    if VARIANTS[method][3] == "paper":
+        return profile_config(profile, goal_space="task", search="cem")
+    return profile_config(profile)
+
+
+def follower_config(method: str, profile: str):
+    """The follower's settings of variant ``method`` on ``profile``."""
+
+    _, distance, autoencoder, _ = VARIANTS[method]
+    base = base_follower_config(method, profile)
     encoders = {**base.encoders, "gru-autoencoder": {**base.encoders.get("gru-autoencoder", {}), **autoencoder}}
     return replace(base, distance=replace(base.distance, **distance), encoders=encoders)
 
@@ -141,37 +149,54 @@ def compare_with_e1(c1: list, e1: list) -> list[dict]:
 
 
 def reference_runs(results_dir) -> list:
-    """The committed runs C1 and C2 are compared with, filed as E1's: per task, E1's runs of the method
-    they vary where E1 still runs it with the settings they started from (ours on the task's goal space
-    and the paper's uniform GEP; PPO with the arena's settings), else the runs of the same settings in T1
-    (its ``ours``) or P1 (its ``ppo``). E1's defaults moved after C1 and C2 ran (trajectory tasks: T1's
-    pick; PPO: P1's), and a variant is judged against what it varies."""
-    from goalmap.baselines.ppo import PPOConfig
-    from goalmap.experiments.results import load_results, read_result
-    from goalmap.experiments.runner import plan_runs
+    """The committed runs C1 and C2 are compared with, filed as E1's under :func:`reference_of` their
+    variants: per task and variant, the full-profile runs whose settings are the variant's without what it
+    varies (:func:`base_settings`), E1's where E1 has them (planned or not: a default that moved leaves its
+    old runs as the reference of what varies them), else T1's (ours) or P1's (PPO). E1's defaults moved
+    after C1 and C2 first ran (trajectory tasks: T1's pick; PPO: P1's), and a variant is judged against
+    what it varies."""
+    from goalmap.experiments.cheap_ppo import VARIANTS as PPO_VARIANTS
+    from goalmap.experiments.results import load_results
 
-    def starts_from(r) -> bool:
-        s = r.get("settings", {})
-        if r["method"] == "ours":
-            return s.get("follower", {}).get("goal_space") == "task" and \
-                not s.get("exploration", {}).get("focus_fraction")
-        return s.get("ppo") == PPOConfig.for_task(make_task(r["task"])).to_dict()
+    folders = {}
 
-    planned = [r.path(results_dir) for r in plan_runs("data-efficiency", "full")]
-    e1_runs = [read_result(p) for p in planned if p.exists()]  # the runs E1 plans, whatever else the folder holds
-    out = []
-    for method, other in (("ours", "trajectory-goals"), ("ppo", "ppo-tuning")):
-        e1 = [r for r in e1_runs if r["method"] == method]
-        for task in sorted({r["task"] for r in e1}):
-            mine = [r for r in e1 if r["task"] == task and starts_from(r)]
-            if not mine:
-                mine = [{**r, "experiment": "data-efficiency"} for r in load_results(results_dir, other)
-                        if r["task"] == task and r["method"] == method and starts_from(r)]
-            out += mine
-    # E1's ours and PPO as it runs them now (T1's and P1's picks): the reference of the variants that start
-    # from them
-    return out + [{**r, "method": {"ours": "ours-default", "ppo": "ppo-tuned"}[r["method"]]} for r in e1_runs
-                  if r["method"] in ("ours", "ppo")]
+    def runs_of(experiment):
+        if experiment not in folders:
+            folders[experiment] = [r for r in load_results(results_dir, experiment) if r.get("profile") == "full"]
+        return folders[experiment]
+
+    out, done = [], set()
+    for method, other in [*((m, "trajectory-goals") for m in VARIANTS), *((m, "ppo-tuning") for m in PPO_VARIANTS)]:
+        label = reference_of(method)
+        for task in dict.fromkeys(r["task"] for r in runs_of("data-efficiency")):
+            if (label, task) in done:
+                continue
+            done.add((label, task))
+            want = base_settings(task, method)
+            for experiment in ("data-efficiency", other):
+                mine = [r for r in runs_of(experiment)
+                        if r["task"] == task and all(r.get("settings", {}).get(k) == v for k, v in want.items())]
+                if mine:
+                    out += [{**r, "experiment": "data-efficiency", "method": label} for r in mine]
+                    break
+    return out
+
+
+def base_settings(task_name: str, method: str) -> dict:
+    """The settings of the runs a C1 or C2 variant ``method`` is compared with on ``task_name`` (the
+    ``follower`` and ``exploration`` of ours, or the ``ppo`` of PPO, that the variant starts from)."""
+    from goalmap.experiments.cheap_ppo import VARIANTS as PPO_VARIANTS
+    from goalmap.experiments.cheap_ppo import base_config
+    from goalmap.exploration import GEPConfig
+
+    task = make_task(task_name)
+    if method in PPO_VARIANTS:
+        out = {"ppo": base_config(task, method).to_dict()}
+    else:
+        paper = VARIANTS[method][3] == "paper"
+        out = {"follower": base_follower_config(method, "full").resolved(task),
+               "exploration": (GEPConfig() if paper else GEPConfig.for_task(task)).to_dict()}
+    return json.loads(json.dumps(out))
 
 
 def reference_of(method: str) -> str:

@@ -33,14 +33,18 @@ class CheapPPOConfig:
     """Training steps at which PPO is scored (E1's)."""
 
 
-def ppo_config(task, method: str):
-    """PPO's settings of variant ``method`` on ``task``: the arena's or P1's (E1's now), with the steps per
-    update kept."""
+def base_config(task, method: str):
+    """The PPO settings variant ``method`` starts from on ``task``: the arena's, or P1's pick (pinned)."""
     from goalmap.baselines.ppo import PPOConfig
-    from goalmap.experiments.definitions import ppo_settings
+    from goalmap.experiments.ppo_tuning import tuned_config
 
-    n, start = VARIANTS[method]
-    base = PPOConfig.for_task(task) if start == "arena" else ppo_settings(task)
+    return PPOConfig.for_task(task) if VARIANTS[method][1] == "arena" else tuned_config(task)
+
+
+def ppo_config(task, method: str):
+    """PPO's settings of variant ``method`` on ``task``: :func:`base_config`'s, with ``n_envs`` environments
+    and the steps per update kept."""
+    base, n = base_config(task, method), VARIANTS[method][0]
     if base.n_steps % n:
         raise ValueError(f"{n} environments do not divide the {base.n_steps} steps of an update")
     return replace(base, n_envs=n * base.n_envs, n_steps=base.n_steps // n)
@@ -72,4 +76,5 @@ CHEAP_PPO = register_experiment(Experiment(
     settings=variant_settings, in_report=False,
 ))
 
-__all__ = ["CHEAP_PPO", "VARIANTS", "CheapPPOConfig", "ppo_config", "run_cheap_ppo", "variant_settings"]
+__all__ = ["CHEAP_PPO", "VARIANTS", "CheapPPOConfig", "base_config", "ppo_config", "run_cheap_ppo",
+           "variant_settings"]
