@@ -152,12 +152,12 @@ def test_c2_runs_ppo_with_several_envs_and_the_same_steps_per_update():
     from goalmap.experiments import execute
     from goalmap.experiments.cheap_follower import reference_of
     from goalmap.experiments.cheap_ppo import ppo_config
-    from goalmap.experiments.definitions import ppo_settings
+    from goalmap.experiments.ppo_tuning import tuned_config
     from goalmap.tasks import make_task
 
     for name in ("masspoint-goal", "reacher-traj"):
         task = make_task(name)
-        for method, base in (("ppo-8envs", PPOConfig.for_task(task)), ("ppo-tuned-8envs", ppo_settings(task))):
+        for method, base in (("ppo-8envs", PPOConfig.for_task(task)), ("ppo-tuned-8envs", tuned_config(task))):
             cfg = ppo_config(task, method)
             assert cfg.n_envs == 8 * base.n_envs and cfg.n_steps * cfg.n_envs == base.n_steps * base.n_envs
             assert {k: v for k, v in cfg.to_dict().items() if k not in ("n_envs", "n_steps")} == \
@@ -190,3 +190,39 @@ def test_c1s_default_variants_vary_e1s_ours_in_their_fits_only():
             assert {k: v for k, v in f["distance"].items() if k not in ("batches_per_epoch", "patience")} == \
                 {k: v for k, v in g["distance"].items() if k not in ("batches_per_epoch", "patience")}
             assert (f["distance"]["batches_per_epoch"], f["distance"]["patience"]) == (50, 5)
+
+
+def test_the_picks_of_c1_and_c2_are_their_rule_on_the_committed_runs():
+    from goalmap.experiments import PROJECT_ROOT
+    from goalmap.experiments.cheap_follower import compare_with_e1, pick_variants, reference_runs
+    from goalmap.experiments.cheap_ppo import PICKS as PPO_PICKS
+    from goalmap.experiments.fits import PICKS
+    from goalmap.experiments.results import load_results
+
+    results = PROJECT_ROOT / "results"
+    e1 = reference_runs(results)
+    for name, picks in (("cheap-follower", PICKS), ("cheap-ppo", PPO_PICKS)):
+        rows = compare_with_e1(load_results(results, name), e1)
+        assert {r["task"] for r in rows} == set(goalmap_tasks()), name  # every task judged
+        assert pick_variants(rows) == picks, name
+
+
+def goalmap_tasks():
+    from goalmap import TASK_NAMES
+
+    return TASK_NAMES
+
+
+def test_grid_fits_follow_c1s_pick_on_the_full_profile_only(monkeypatch):
+    from goalmap.experiments import fits
+    from goalmap.experiments.definitions import grid_settings, method_settings
+
+    monkeypatch.setattr(fits, "PICKS", {"masspoint-goal": "ours-default-warm-short"})
+    config, warm = fits.grid_fits("masspoint-goal", "full")
+    assert warm and config.distance.patience == 5 and fits.grid_fits("masspoint-goal", "quick") == \
+        (None, False) and fits.grid_fits("reacher-goal", "full") == (None, False)
+    s = grid_settings("masspoint-goal", "ours", "full")
+    assert s["warm_start"] is True and s["follower"]["distance"]["patience"] == 5
+    assert s != method_settings("masspoint-goal", "ours", "full")  # a new pick makes new runs
+    assert grid_settings("masspoint-goal", "ppo", "full") == method_settings("masspoint-goal", "ppo", "full")
+    assert grid_settings("reacher-goal", "ours", "full") == method_settings("reacher-goal", "ours", "full")

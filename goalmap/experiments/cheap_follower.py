@@ -28,24 +28,14 @@ lies within E1's 95% interval of the ``ours`` it starts from, or below it
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from goalmap.experiments.fits import VARIANTS, base_follower_config
+from goalmap.experiments.fits import variant_config as follower_config
 from goalmap.experiments.registry import Experiment, register_experiment
 from goalmap.tasks import make_task
-
-_SHORT = ({"batches_per_epoch": 50, "patience": 5}, {"patience": 4})
-
-#: The variants: method name -> (warm start, DistanceConfig fields, autoencoder fields, the settings they
-#: start from: ``"paper"``, the task's goal space, CEM and uniform GEP, as E1 ran ours when C1 was first
-#: run; ``"default"``, the method's defaults as E1 runs them now, T1's pick on trajectory tasks).
-VARIANTS = {
-    "ours-warm": (True, {}, {}, "paper"),
-    "ours-warm-short": (True, *_SHORT, "paper"),
-    "ours-default-warm-short": (True, *_SHORT, "default"),
-    "ours-default-short": (False, *_SHORT, "default"),
-}
 
 
 @dataclass(frozen=True)
@@ -58,23 +48,18 @@ class CheapFollowerConfig:
     """Demonstrations per instruction (observations only)."""
 
 
-def base_follower_config(method: str, profile: str):
-    """The follower's settings variant ``method`` starts from on ``profile``: E1's when C1 first ran (the
-    task's goal space and CEM, pinned), or the method's defaults."""
-    from goalmap.experiments.definitions import follower_config as profile_config
-
-    if VARIANTS[method][3] == "paper":
-        return profile_config(profile, goal_space="task", search="cem")
-    return profile_config(profile)
-
-
-def follower_config(method: str, profile: str):
-    """The follower's settings of variant ``method`` on ``profile``."""
-
-    _, distance, autoencoder, _ = VARIANTS[method]
-    base = base_follower_config(method, profile)
-    encoders = {**base.encoders, "gru-autoencoder": {**base.encoders.get("gru-autoencoder", {}), **autoencoder}}
-    return replace(base, distance=replace(base.distance, **distance), encoders=encoders)
+def pick_variants(rows: list) -> dict:
+    """C1's and C2's rule on :func:`compare_with_e1`'s rows: per task, among the variants that start from
+    E1's settings now (:func:`reference_of` ``ours-default`` or ``ppo-tuned``) and keep E1's curves (the
+    mean within E1's 95% interval, or below it, at every budget), the one with the least wall time per
+    run; a task where none keeps them is left out (it keeps E1's settings)."""
+    out = {}
+    for task in sorted({r["task"] for r in rows}):
+        kept = [r for r in rows if r["task"] == task and r["within"]
+                and reference_of(r["method"]) in ("ours-default", "ppo-tuned")]
+        if kept:
+            out[task] = min(kept, key=lambda r: r["wall_s"])["method"]
+    return out
 
 
 def variant_settings(task_name: str, method: str, profile: str) -> dict:

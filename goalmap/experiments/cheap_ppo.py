@@ -25,6 +25,11 @@ from goalmap.tasks import make_task
 VARIANTS = {"ppo-8envs": (8, "arena"), "ppo-tuned-8envs": (8, "tuned")}
 
 
+#: C2's picks on the full profile: per task, the variant E1 to E3 train PPO with, by
+#: :func:`goalmap.experiments.cheap_follower.pick_variants` on C2's committed runs (``tests/test_cost.py``).
+PICKS = {"masspoint-traj": "ppo-tuned-8envs"}
+
+
 @dataclass(frozen=True)
 class CheapPPOConfig:
     """C2: E1's grid, for PPO only."""

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from goalmap.experiments.fits import follower_config
 from goalmap.experiments.registry import Experiment, register_experiment
 from goalmap.experiments.results import curve_point as _point
 from goalmap.experiments.robustness import PerturbedStarts, perturbed_actor, perturbed_params
@@ -95,19 +96,6 @@ class NoiseAblationConfig:
 
 # -- the run functions ------------------------------------------------------------------
 
-def follower_config(profile: str, **fields):
-    """The follower's settings on ``profile``: its encoders' and ``Dist_phi``'s (shorter fits on ``quick``).
-
-    On the full profile they are :class:`~goalmap.follower.FollowerConfig`'s defaults; ``fields`` set others.
-    """
-    from goalmap.distance import DistanceConfig
-    from goalmap.follower import FollowerConfig
-    from goalmap.profiles import get_profile
-
-    p = get_profile(profile)
-    return FollowerConfig(encoders=p.encoders, distance=DistanceConfig(**p.distance), **fields)
-
-
 def follower(profile: str):
     """A new follower with the profile's settings (:func:`follower_config`)."""
     from goalmap.follower import InstructionFollower
@@ -165,20 +153,47 @@ def _perturbed_ours(follower, task, seed) -> dict:
     return perturbed_params(task, follower.policy_for(task.instructions, seed=seed), PERTURBED, seed)
 
 
-def ppo_settings(task):
+def _grid_curve(task, buffer, demos, grid, seed, profile) -> list:
+    """Ours along E1's and E4's budget grid: :func:`_follower_curve` with the fits experiment C1 picked for
+    the task (:func:`goalmap.experiments.fits.grid_fits`; the profile's where it picked none)."""
+    from goalmap.experiments.fits import grid_fits
+
+    config, warm = grid_fits(task.name, profile)
+    return _follower_curve(task, buffer, demos, grid, seed, profile, config=config, warm=warm)
+
+
+def grid_settings(task_name: str, method: str, profile: str) -> dict:
+    """:func:`method_settings` of E1 and E4: ours' follower as it fits along the grid (C1's pick, with
+    ``warm_start``, where C1 picked one)."""
+    from goalmap.experiments.fits import grid_fits
+
+    out = method_settings(task_name, method, profile)
+    config, warm = grid_fits(task_name, profile) if method.startswith("ours") else (None, False)
+    if config is not None:
+        out["follower"] = json.loads(json.dumps(config.resolved(make_task(task_name))))
+        out["warm_start"] = warm
+    return out
+
+
+def ppo_settings(task, profile: str = "full"):
     """PPO's settings in E1 to E3: experiment P1's pick for ``task``
-    (:func:`goalmap.experiments.ppo_tuning.tuned_config`; the arena's own where P1 has not run)."""
+    (:func:`goalmap.experiments.ppo_tuning.tuned_config`; the arena's own where P1 has not run), with
+    experiment C2's pick of environments side by side on the full profile
+    (:data:`goalmap.experiments.cheap_ppo.PICKS`)."""
+    from goalmap.experiments.cheap_ppo import PICKS, ppo_config
     from goalmap.experiments.ppo_tuning import tuned_config
 
+    if profile == "full" and task.name in PICKS:
+        return ppo_config(task, PICKS[task.name])
     return tuned_config(task)
 
 
-def _ppo_curve(task, grid, seed) -> list:
+def _ppo_curve(task, grid, seed, profile) -> list:
     """PPO (:func:`ppo_settings`) trained on ``task`` for ``max(grid)`` steps, scored at every step count
     of ``grid``."""
     from goalmap.baselines import ppo
 
-    model = ppo.train(task, max(grid), seed=seed, eval_at=list(grid), config=ppo_settings(task))
+    model = ppo.train(task, max(grid), seed=seed, eval_at=list(grid), config=ppo_settings(task, profile))
     return _with_perturbed([_point(p["steps"], p["scores"], task) for p in model.curve], task, model, seed,
                            code_dim=model.spec["code_dim"])
 
@@ -205,9 +220,9 @@ def run_data_efficiency(task_name: str, method: str, seed: int, profile: str, cf
     if method == "ours":
         demos = task.demonstrate(cfg.demos_per_instruction, seed)
         buffer = explore_for(task, max(cfg.grid), demos, seed=seed)
-        return _follower_curve(task, buffer, demos, cfg.grid, seed, profile)
+        return _grid_curve(task, buffer, demos, cfg.grid, seed, profile)
     if method == "ppo":
-        return _ppo_curve(task, cfg.grid, seed)
+        return _ppo_curve(task, cfg.grid, seed, profile)
     if method == "bc":
         return _bc_curve(task, cfg.bc_demos, seed)
     raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -235,7 +250,7 @@ def run_instruction_swap(task_name: str, method: str, seed: int, profile: str, c
         from goalmap.baselines import ppo
 
         model = ppo.train(task, pre, seed=seed, code_dim=max(task.code_dim, new_task.code_dim),
-                          config=ppo_settings(task))
+                          config=ppo_settings(task, profile))
         model = ppo.train(new_task, max(cfg.ppo_adapt_grid), seed=seed, init=model,
                           eval_at=[0, *cfg.ppo_adapt_grid])
         return _with_perturbed([_point(p["steps"], p["scores"], new_task) for p in model.curve], new_task, model,
@@ -263,7 +278,7 @@ def run_action_swap(task_name: str, method: str, seed: int, profile: str, cfg: A
         out[-1]["perturbed"] = _perturbed_ours(moved, alt, seed)
         return out
     if method == "ppo":
-        return _ppo_curve(alt, cfg.grid, seed)
+        return _ppo_curve(alt, cfg.grid, seed, profile)
     if method == "bc":
         return _bc_curve(alt, cfg.bc_demos, seed)
     raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -278,7 +293,7 @@ def run_noise_ablation(task_name: str, method: str, seed: int, profile: str, cfg
     task = make_task(task_name)
     demos = task.demonstrate(cfg.demos_per_instruction, seed)
     buffer = explore_for(task, max(cfg.grid), demos, noise=sigma, seed=seed)
-    return _follower_curve(task, buffer, demos, cfg.grid, seed, profile)
+    return _grid_curve(task, buffer, demos, cfg.grid, seed, profile)
 
 
 # -- the settings a run depends on ------------------------------------------------------
@@ -305,7 +320,7 @@ def method_settings(task_name: str, method: str, profile: str) -> dict:
         out["follower"] = follower_config(profile).resolved(task)
         out["exploration"] = GEPConfig.for_task(task).to_dict()
     elif method == "ppo":
-        out["ppo"] = ppo_settings(task).to_dict()
+        out["ppo"] = ppo_settings(task, profile).to_dict()
     elif method == "bc":
         out["bc"] = BCConfig().to_dict()
     return json.loads(json.dumps(out))
@@ -325,7 +340,7 @@ DATA_EFFICIENCY = register_experiment(Experiment(
     units={"bc": "demonstration steps"},
     configs={"quick": DataEfficiencyConfig(grid=(500, 1_000, 2_000), demos_per_instruction=3, bc_demos=(1, 3)),
              "full": DataEfficiencyConfig()},
-    methods=METHODS, runner=run_data_efficiency, chapter="notebooks/06_data_efficiency", settings=method_settings,
+    methods=METHODS, runner=run_data_efficiency, chapter="notebooks/06_data_efficiency", settings=grid_settings,
 ))
 
 INSTRUCTION_SWAP = register_experiment(Experiment(
@@ -354,5 +369,5 @@ NOISE_ABLATION = register_experiment(Experiment(
     configs={"quick": NoiseAblationConfig(grid=(500, 1_000, 2_000), demos_per_instruction=3),
              "full": NoiseAblationConfig()},
     methods=tuple(f"ours-sigma{s}" for s in NoiseAblationConfig().sigmas),
-    runner=run_noise_ablation, chapter="notebooks/09_noise_ablation", settings=method_settings,
+    runner=run_noise_ablation, chapter="notebooks/09_noise_ablation", settings=grid_settings,
 ))
