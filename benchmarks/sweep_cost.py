@@ -9,18 +9,19 @@ evaluation, the oracle, PPO training, BC's fit, and the rest). Phases are
 exclusive: rollouts inside exploration count as rollouts, not as
 exploration. Nothing is written: the runs' curves are dropped.
 
-Baselines: a run of the cheaper variants of experiments C1 and C2
-(``ours-warm``, ``ppo-8envs``, ...) is set against the run of experiment E1
-(``data-efficiency``) of the method it varies, measured in the same process
-("faster than E1 here": E1's time over the variant's); include
-``data-efficiency`` in ``--experiment`` for it. With ``--baseline-from DIR``
+Baselines: each run of the cheaper variants of experiments C1 and C2
+(``ours-default-warm-short``, ``ppo-tuned-8envs``, ...) is followed by a run
+of the settings it starts from (its reference: the same task, seed, buffer
+and grid with the fits, or PPO, it varies; ``run_reference``), in the same
+process, and the table shows the reference's time over the variant's
+("faster than its reference here"): the cost before and after. With ``--baseline-from DIR``
 each row also shows the run's time over the median ``wall_time_s`` of the
 same (experiment, task, method, profile) in ``DIR`` (e.g. the committed
 ``results``); times on a shared machine drift, so trust the ratios measured
 in one process.
 
-    python benchmarks/sweep_cost.py --profile full --seed 0 --task masspoint-goal \
-        --experiment data-efficiency cheap-follower cheap-ppo
+    python benchmarks/sweep_cost.py --profile full --seed 0 --experiment cheap-follower cheap-ppo \
+        --method ours-default-warm-short ppo-tuned-8envs
 
     python benchmarks/sweep_cost.py [--profile quick] [--experiment NAME ...] [--task T ...]
                                     [--method M ...] [--seed 0] [--baseline-from results]
@@ -33,9 +34,13 @@ import time
 from collections import defaultdict
 
 from goalmap import timing
-from goalmap.experiments import execute, experiment_names, get_experiment, plan_runs
+from goalmap.experiments import cheap_follower, cheap_ppo, execute, experiment_names, get_experiment, plan_runs
+from goalmap.experiments.cheap_follower import reference_of
 from goalmap.experiments.cost import format_seconds, measured_costs
 from goalmap.tables import text_table
+
+#: The experiments whose variants are timed against their reference (``run_reference``).
+REFERENCES = {"cheap-follower": cheap_follower.run_reference, "cheap-ppo": cheap_ppo.run_reference}
 
 PHASES = ("exploration", "rollouts", "demonstrations", "encoder fit", "encoding", "Dist_phi fit", "search",
           "evaluation", "oracle", "PPO training", "BC fit")
@@ -78,13 +83,16 @@ def main(argv=None) -> None:
                         + [f"{100 * phases.get(k, 0.0) / wall:.0f}%" if phases.get(k) else "" for k in
                            (*PHASES, "other")] + [wall])
             print(f"{name} {run.task} {run.method}: {wall:.1f} s", flush=True)
-    # a variant of C1/C2 against the E1 run of the method it varies, measured here in this process
-    walls = {(r[0], r[1], r[2]): r[-1] for r in rows}
-    for r in rows:
-        ref = walls.get(("data-efficiency", r[1], r[2].split("-")[0])) if r[0] != "data-efficiency" else None
-        r.insert(5, "" if ref is None else f"{ref / r[-1]:.2f}x")
+            ref = None
+            if name in REFERENCES:  # a variant of C1 or C2: its reference, measured here in this process
+                t0 = time.perf_counter()
+                REFERENCES[name](run.task, run.method, run.seed, args.profile)
+                ref = time.perf_counter() - t0
+                print(f"  its reference ({reference_of(run.method)}): {ref:.1f} s", flush=True)
+            rows[-1].insert(5, "" if ref is None else f"{ref / wall:.2f}x")
     rows = [r[:-1] for r in rows]
-    head = ["experiment", "task", "method", "wall", "/ baseline", "faster than E1 here", *PHASES, "other"]
+    head = ["experiment", "task", "method", "wall", "/ baseline", "faster than its reference here", *PHASES,
+            "other"]
     keep = [i for i in range(len(head)) if i < 4 or any(row[i] for row in rows)]  # drop empty columns
     print()
     print(text_table([head[i] for i in keep], [[row[i] for i in keep] for row in rows]))

@@ -226,3 +226,14 @@ def test_grid_fits_follow_c1s_pick_on_the_full_profile_only(monkeypatch):
     assert s != method_settings("masspoint-goal", "ours", "full")  # a new pick makes new runs
     assert grid_settings("masspoint-goal", "ppo", "full") == method_settings("masspoint-goal", "ppo", "full")
     assert grid_settings("reacher-goal", "ours", "full") == method_settings("reacher-goal", "ours", "full")
+
+
+def test_a_variants_reference_run_is_the_run_of_the_settings_it_starts_from():
+    """On the quick profile (no picks there), C1's and C2's references are E1's own runs."""
+    from goalmap.experiments import cheap_follower, cheap_ppo, execute
+
+    (ours,) = plan_runs("data-efficiency", "quick", tasks=["masspoint-goal"], methods=["ours"], seeds=[0])
+    assert cheap_follower.run_reference("masspoint-goal", "ours-default-warm-short", 0, "quick") == execute(ours)
+    (ppo,) = plan_runs("data-efficiency", "quick", tasks=["reacher-goal"], methods=["ppo"], seeds=[0])
+    ref = cheap_ppo.run_reference("reacher-goal", "ppo-tuned-8envs", 0, "quick")
+    assert [p["scores"] for p in ref] == [p["scores"] for p in execute(ppo)]

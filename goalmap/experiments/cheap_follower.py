@@ -92,6 +92,21 @@ def run_cheap_follower(task_name: str, method: str, seed: int, profile: str, cfg
                            warm=VARIANTS[method][0])
 
 
+def run_reference(task_name: str, method: str, seed: int, profile: str) -> list:
+    """The run variant ``method`` is judged against, made as the variant is but with the settings it starts
+    from (:func:`base_follower_config`, each budget fitted from scratch): the baseline
+    ``benchmarks/sweep_cost.py`` times a variant against in one process."""
+    from goalmap.experiments.definitions import _follower_curve
+    from goalmap.exploration import explore, explore_for
+
+    cfg = CHEAP_FOLLOWER.configs[profile]
+    task = make_task(task_name)
+    demos = task.demonstrate(cfg.demos_per_instruction, seed)
+    buffer = explore(task, max(cfg.grid), seed=seed) if VARIANTS[method][3] == "paper" else \
+        explore_for(task, max(cfg.grid), demos, seed=seed)
+    return _follower_curve(task, buffer, demos, cfg.grid, seed, profile, config=base_follower_config(method, profile))
+
+
 CHEAP_FOLLOWER = register_experiment(Experiment(
     name="cheap-follower", label="C1", title="Cheaper follower fits along the budget grid", paper="ours",
     x_label="GEP environment steps",

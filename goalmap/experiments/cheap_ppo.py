@@ -73,6 +73,15 @@ def run_cheap_ppo(task_name: str, method: str, seed: int, profile: str, cfg: Che
     return [_point(p["steps"], p["scores"], task) for p in model.curve]  # as E1's PPO curve
 
 
+def run_reference(task_name: str, method: str, seed: int, profile: str) -> list:
+    """The run variant ``method`` is judged against: PPO with :func:`base_config`, one environment (the
+    baseline ``benchmarks/sweep_cost.py`` times a variant against in one process)."""
+    from goalmap.baselines import ppo
+
+    task, grid = make_task(task_name), CHEAP_PPO.configs[profile].grid
+    return ppo.train(task, max(grid), seed=seed, eval_at=list(grid), config=base_config(task, method)).curve
+
+
 CHEAP_PPO = register_experiment(Experiment(
     name="cheap-ppo", label="C2", title="PPO with several environments side by side", paper="ours",
     x_label="PPO training steps",
@@ -81,5 +90,5 @@ CHEAP_PPO = register_experiment(Experiment(
     settings=variant_settings, in_report=False,
 ))
 
-__all__ = ["CHEAP_PPO", "VARIANTS", "CheapPPOConfig", "base_config", "ppo_config", "run_cheap_ppo",
-           "variant_settings"]
+__all__ = ["CHEAP_PPO", "PICKS", "VARIANTS", "CheapPPOConfig", "base_config", "ppo_config", "run_cheap_ppo",
+           "run_reference", "variant_settings"]

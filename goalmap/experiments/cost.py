@@ -25,7 +25,8 @@ import numpy as np
 from goalmap.experiments.results import Run
 from goalmap.tables import text_table
 
-__all__ = ["RunCost", "estimate", "format_seconds", "measured_costs", "schedule", "cost_table"]
+__all__ = ["RunCost", "compute_markdown", "compute_spent", "cost_table", "estimate", "format_seconds", "measured_costs",
+           "schedule"]
 
 
 @dataclass(frozen=True)
@@ -119,3 +120,30 @@ def cost_table(costs: list[RunCost], jobs: int) -> str:
              f"of wall clock with --jobs {jobs}"
              + (f" (and {unknown} runs never measured)" if unknown else "")]
     return "\n".join(lines)
+
+
+def compute_spent(records: dict) -> list[dict]:
+    """The compute the runs ``records`` (``experiment -> records``, as
+    :func:`goalmap.experiments.report.load_full_results` returns) spent: one row per (experiment, method)
+    ``{"experiment", "method", "runs", "seconds"}`` (the sum of the runs' ``wall_time_s``), in the
+    experiments' order, then by method."""
+    rows = []
+    for name, runs in records.items():
+        by = defaultdict(list)
+        for r in runs:
+            by[r["method"]].append(float(r["wall_time_s"]))
+        rows += [{"experiment": name, "method": m, "runs": len(v), "seconds": float(sum(v))} for m, v in by.items()]
+    return rows
+
+
+def compute_markdown(rows: list[dict], *, label=str) -> str:
+    """:func:`compute_spent` as Markdown: runs, compute and its share of the total per (experiment, method),
+    then the total; ``label(method)`` names the methods."""
+    from goalmap.experiments.registry import get_experiment
+    from goalmap.tables import markdown_table
+
+    total = sum(r["seconds"] for r in rows) or 1.0
+    body = [[f"{get_experiment(r['experiment']).label} `{r['experiment']}`", label(r["method"]), r["runs"],
+             format_seconds(r["seconds"]), f"{r['seconds'] / total:.0%}"] for r in rows]
+    body.append(["all", "", sum(r["runs"] for r in rows), format_seconds(sum(r["seconds"] for r in rows)), "100%"])
+    return markdown_table(["experiment", "method", "runs", "compute (sum of wall times)", "share"], body)

@@ -153,47 +153,69 @@ def _perturbed_ours(follower, task, seed) -> dict:
     return perturbed_params(task, follower.policy_for(task.instructions, seed=seed), PERTURBED, seed)
 
 
-def _grid_curve(task, buffer, demos, grid, seed, profile) -> list:
-    """Ours along E1's and E4's budget grid: :func:`_follower_curve` with the fits experiment C1 picked for
-    the task (:func:`goalmap.experiments.fits.grid_fits`; the profile's where it picked none)."""
+#: The runs C1's and C2's picks apply to, where they were judged: E1's ours and PPO, and E4's ours at
+#: GEP's default noise (E1's follower again, on the same buffer). Elsewhere (E4's other noise levels, E2's
+#: and E3's PPO) the sweep of the picks moved some curves beyond the seeds' intervals, so they keep the
+#: settings they were judged with.
+PICKED = {("data-efficiency", "ours"), ("data-efficiency", "ppo"), ("noise-ablation", "ours-sigma0.1")}
+
+
+def _grid_curve(task, buffer, demos, grid, seed, profile, *, picked: bool = True) -> list:
+    """Ours along E1's and E4's budget grid: :func:`_follower_curve`, with the fits experiment C1 picked for
+    the task where ``picked`` (:func:`goalmap.experiments.fits.grid_fits`; the profile's where it picked
+    none)."""
     from goalmap.experiments.fits import grid_fits
 
-    config, warm = grid_fits(task.name, profile)
+    config, warm = grid_fits(task.name, profile) if picked else (None, False)
     return _follower_curve(task, buffer, demos, grid, seed, profile, config=config, warm=warm)
 
 
-def grid_settings(task_name: str, method: str, profile: str) -> dict:
-    """:func:`method_settings` of E1 and E4: ours' follower as it fits along the grid (C1's pick, with
-    ``warm_start``, where C1 picked one)."""
-    from goalmap.experiments.fits import grid_fits
+def _picked_settings(experiment: str):
+    """The ``settings`` of an experiment whose runs of :data:`PICKED` take C1's and C2's picks."""
+    def settings(task_name: str, method: str, profile: str) -> dict:
+        from goalmap.experiments.fits import grid_fits
 
-    out = method_settings(task_name, method, profile)
-    config, warm = grid_fits(task_name, profile) if method.startswith("ours") else (None, False)
-    if config is not None:
-        out["follower"] = json.loads(json.dumps(config.resolved(make_task(task_name))))
-        out["warm_start"] = warm
-    return out
+        out = method_settings(task_name, method, profile)
+        if (experiment, method) not in PICKED:
+            return out
+        if method == "ppo":
+            out["ppo"] = ppo_settings(make_task(task_name), profile, picked=True).to_dict()
+            return out
+        config, warm = grid_fits(task_name, profile)
+        if config is not None:
+            out["follower"] = json.loads(json.dumps(config.resolved(make_task(task_name))))
+            out["warm_start"] = warm
+        return out
+
+    settings.__doc__ = (f":func:`method_settings` of {experiment}, with C1's and C2's picks for its runs of "
+                        ":data:`PICKED`.")
+    return settings
 
 
-def ppo_settings(task, profile: str = "full"):
+grid_settings = _picked_settings("data-efficiency")
+"""E1's settings (:func:`_picked_settings`)."""
+
+
+def ppo_settings(task, profile: str = "full", *, picked: bool = False):
     """PPO's settings in E1 to E3: experiment P1's pick for ``task``
-    (:func:`goalmap.experiments.ppo_tuning.tuned_config`; the arena's own where P1 has not run), with
-    experiment C2's pick of environments side by side on the full profile
+    (:func:`goalmap.experiments.ppo_tuning.tuned_config`; the arena's own where P1 has not run); with
+    ``picked`` (E1), experiment C2's pick of environments side by side on the full profile
     (:data:`goalmap.experiments.cheap_ppo.PICKS`)."""
     from goalmap.experiments.cheap_ppo import PICKS, ppo_config
     from goalmap.experiments.ppo_tuning import tuned_config
 
-    if profile == "full" and task.name in PICKS:
+    if picked and profile == "full" and task.name in PICKS:
         return ppo_config(task, PICKS[task.name])
     return tuned_config(task)
 
 
-def _ppo_curve(task, grid, seed, profile) -> list:
-    """PPO (:func:`ppo_settings`) trained on ``task`` for ``max(grid)`` steps, scored at every step count
-    of ``grid``."""
+def _ppo_curve(task, grid, seed, profile, *, picked: bool = False) -> list:
+    """PPO (:func:`ppo_settings`, C2's pick where ``picked``) trained on ``task`` for ``max(grid)`` steps,
+    scored at every step count of ``grid``."""
     from goalmap.baselines import ppo
 
-    model = ppo.train(task, max(grid), seed=seed, eval_at=list(grid), config=ppo_settings(task, profile))
+    model = ppo.train(task, max(grid), seed=seed, eval_at=list(grid),
+                      config=ppo_settings(task, profile, picked=picked))
     return _with_perturbed([_point(p["steps"], p["scores"], task) for p in model.curve], task, model, seed,
                            code_dim=model.spec["code_dim"])
 
@@ -222,7 +244,7 @@ def run_data_efficiency(task_name: str, method: str, seed: int, profile: str, cf
         buffer = explore_for(task, max(cfg.grid), demos, seed=seed)
         return _grid_curve(task, buffer, demos, cfg.grid, seed, profile)
     if method == "ppo":
-        return _ppo_curve(task, cfg.grid, seed, profile)
+        return _ppo_curve(task, cfg.grid, seed, profile, picked=True)
     if method == "bc":
         return _bc_curve(task, cfg.bc_demos, seed)
     raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -293,7 +315,7 @@ def run_noise_ablation(task_name: str, method: str, seed: int, profile: str, cfg
     task = make_task(task_name)
     demos = task.demonstrate(cfg.demos_per_instruction, seed)
     buffer = explore_for(task, max(cfg.grid), demos, noise=sigma, seed=seed)
-    return _grid_curve(task, buffer, demos, cfg.grid, seed, profile)
+    return _grid_curve(task, buffer, demos, cfg.grid, seed, profile, picked=("noise-ablation", method) in PICKED)
 
 
 # -- the settings a run depends on ------------------------------------------------------
@@ -369,5 +391,5 @@ NOISE_ABLATION = register_experiment(Experiment(
     configs={"quick": NoiseAblationConfig(grid=(500, 1_000, 2_000), demos_per_instruction=3),
              "full": NoiseAblationConfig()},
     methods=tuple(f"ours-sigma{s}" for s in NoiseAblationConfig().sigmas),
-    runner=run_noise_ablation, chapter="notebooks/09_noise_ablation", settings=grid_settings,
+    runner=run_noise_ablation, chapter="notebooks/09_noise_ablation", settings=_picked_settings("noise-ablation"),
 ))
