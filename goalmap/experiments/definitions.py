@@ -153,11 +153,10 @@ def _perturbed_ours(follower, task, seed) -> dict:
     return perturbed_params(task, follower.policy_for(task.instructions, seed=seed), PERTURBED, seed)
 
 
-#: The runs C1's and C2's picks apply to, where they were judged: E1's ours and PPO, and E4's ours at
-#: GEP's default noise (E1's follower again, on the same buffer). Elsewhere (E4's other noise levels, E2's
-#: and E3's PPO) the sweep of the picks moved some curves beyond the seeds' intervals, so they keep the
-#: settings they were judged with.
-PICKED = {("data-efficiency", "ours"), ("data-efficiency", "ppo"), ("noise-ablation", "ours-sigma0.1")}
+#: The runs C1's and C2's picks apply to: E1's ours and PPO, where they were judged. A sweep with the picks
+#: in E2 to E4 too moved some of their curves beyond the seeds' intervals (E4's noise levels 0.01 and 0.5,
+#: E2's PPO on masspoint-traj), and E4 compares noise levels fitted alike, so E2 to E4 keep their settings.
+PICKED = {("data-efficiency", "ours"), ("data-efficiency", "ppo")}
 
 
 def _grid_curve(task, buffer, demos, grid, seed, profile, *, picked: bool = True) -> list:

@@ -4,8 +4,8 @@
 profile: :class:`~goalmap.follower.FollowerConfig`'s defaults; the quick
 one: shorter fits). :data:`VARIANTS` are experiment C1's cheaper fits
 (:mod:`goalmap.experiments.cheap_follower`, chapter 6) and :data:`PICKS` the
-ones its rule kept, task by task: on the full profile, Experiments 1 and 4
-fit ours along their budget grid with them (:func:`grid_fits`).
+ones its rule kept, task by task: on the full profile, Experiment 1 fits
+ours along its budget grid with them (:func:`grid_fits`).
 """
 
 from __future__ import annotations
@@ -55,15 +55,15 @@ def variant_config(method: str, profile: str):
     return replace(base, distance=replace(base.distance, **distance), encoders=encoders)
 
 
-#: C1's picks on the full profile: per task, the variant from the defaults that E1 and E4 fit ours with
-#: along their grid, by :func:`goalmap.experiments.cheap_follower.pick_variants` on C1's committed runs
+#: C1's picks on the full profile: per task, the variant from the defaults that E1 fits ours with
+#: along its grid, by :func:`goalmap.experiments.cheap_follower.pick_variants` on C1's committed runs
 #: (``tests/test_cost.py`` checks it).
 PICKS = {task: "ours-default-warm-short" for task in ("masspoint-goal", "masspoint-traj", "reacher-goal",
                                                      "reacher-traj")}
 
 
 def grid_fits(task_name: str, profile: str):
-    """``(config, warm)``: the follower's settings and warm start E1 and E4 fit ours with along their grid on
+    """``(config, warm)``: the follower's settings and warm start E1 fits ours with along its grid on
     ``task_name``: C1's pick (:data:`PICKS`) on the full profile, else ``(None, False)`` (the profile's
     settings, each budget fitted from scratch)."""
     method = PICKS.get(task_name) if profile == "full" else None
