@@ -237,3 +237,17 @@ def test_a_variants_reference_run_is_the_run_of_the_settings_it_starts_from():
     (ppo,) = plan_runs("data-efficiency", "quick", tasks=["reacher-goal"], methods=["ppo"], seeds=[0])
     ref = cheap_ppo.run_reference("reacher-goal", "ppo-tuned-8envs", 0, "quick")
     assert [p["scores"] for p in ref] == [p["scores"] for p in execute(ppo)]
+
+
+def test_compute_spent_sums_the_wall_times_per_experiment_and_method():
+    from goalmap.experiments.cost import compute_markdown, compute_spent
+
+    records = {"data-efficiency": [{"method": "ours", "wall_time_s": 30.0}, {"method": "ours", "wall_time_s": 90.0},
+                                   {"method": "ppo", "wall_time_s": 240.0}],
+               "noise-ablation": [{"method": "ours-sigma0.1", "wall_time_s": 120.0}]}
+    rows = compute_spent(records)
+    assert [(r["experiment"], r["method"], r["runs"], r["seconds"]) for r in rows] == [
+        ("data-efficiency", "ours", 2, 120.0), ("data-efficiency", "ppo", 1, 240.0),
+        ("noise-ablation", "ours-sigma0.1", 1, 120.0)]
+    text = compute_markdown(rows)
+    assert "| E1 | ours | 2 | 2 min 00 s | 25% |" in text and "| all |  | 4 | 8 min 00 s | 100% |" in text

@@ -143,7 +143,7 @@ def compute_markdown(rows: list[dict], *, label=str) -> str:
     from goalmap.tables import markdown_table
 
     total = sum(r["seconds"] for r in rows) or 1.0
-    body = [[f"{get_experiment(r['experiment']).label} `{r['experiment']}`", label(r["method"]), r["runs"],
+    body = [[get_experiment(r["experiment"]).label, label(r["method"]), r["runs"],
              format_seconds(r["seconds"]), f"{r['seconds'] / total:.0%}"] for r in rows]
     body.append(["all", "", sum(r["runs"] for r in rows), format_seconds(sum(r["seconds"] for r in rows)), "100%"])
     return markdown_table(["experiment", "method", "runs", "compute (sum of wall times)", "share"], body)
