@@ -469,3 +469,69 @@ def test_bc_demo_curve(tasks):
     first = demos.subset(np.arange(len(demos))[np.arange(len(demos)) % 3 < 1])
     assert curve[0]["steps"] == first.steps  # nested: the first demonstration of each instruction
     assert curve[0]["score"] == pytest.approx(bc.train(task, first, config=TINY_BC).evaluate(task).mean())
+
+
+# -- the lean policy (goalmap.baselines.lean) ----------------------------------------------
+
+def _sb3_ppo(task, **policy_kwargs):
+    from stable_baselines3 import PPO
+
+    from goalmap.baselines.wrapper import InstructionEnv
+
+    return PPO("MlpPolicy", InstructionEnv(task), n_steps=64, batch_size=32, seed=3, device="cpu",
+               policy_kwargs=policy_kwargs or None)
+
+
+def test_lean_policy_computes_what_the_policy_computes(tasks):
+    """Actions, values, log-probabilities, entropies and gradients: Stable-Baselines3's, bit for bit."""
+    from goalmap.baselines.lean import lean_policy
+
+    policy = _sb3_ppo(tasks["reacher-goal"]).policy
+    obs = torch.randn(37, policy.observation_space.shape[0], generator=torch.Generator().manual_seed(0))
+    actions = torch.randn(37, policy.action_space.shape[0], generator=torch.Generator().manual_seed(1))
+
+    def run():
+        out = []
+        with torch.no_grad():
+            for deterministic in (False, True):
+                torch.manual_seed(5)
+                out += list(policy(obs, deterministic=deterministic))
+        policy.zero_grad()
+        values, log_prob, entropy = policy.evaluate_actions(obs, actions)
+        (values.sum() + log_prob.sum() + entropy.sum()).backward()
+        return out + [values, log_prob, entropy] + [p.grad.clone() for p in policy.parameters()]
+
+    ref = run()
+    with lean_policy(policy) as lean:
+        assert lean and "forward" in vars(policy)
+        got = run()
+    assert "forward" not in vars(policy) and "evaluate_actions" not in vars(policy)  # its own functions back
+    assert all(g.get("foreach") is None for g in policy.optimizer.param_groups)
+    assert len(ref) == len(got)
+    for a, b in zip(ref, got):
+        assert a.shape == b.shape and torch.equal(a, b)
+
+
+def test_lean_policy_leaves_other_shapes_alone(tasks):
+    from goalmap.baselines.lean import lean_policy
+
+    policy = _sb3_ppo(tasks["masspoint-goal"], activation_fn=torch.nn.ELU).policy
+    with lean_policy(policy) as lean:
+        assert not lean and "forward" not in vars(policy)
+    with lean_policy(_sb3_ppo(tasks["masspoint-goal"]).policy, on=False) as lean:
+        assert not lean
+
+
+def test_ppo_trains_through_the_lean_policy(tasks, monkeypatch):
+    """PPO's training uses the lean functions by default (so the same-run test above covers them)."""
+    from goalmap.baselines import lean
+
+    used = []
+    original = lean._forward
+    monkeypatch.setattr(lean, "_forward", lambda *a, **k: used.append(1) or original(*a, **k))
+    ppo.train(tasks["masspoint-goal"], 128, seed=0, config=replace(ppo.MASSPOINT_PPO, **TINY_PPO))
+    assert len(used) == 128
+    used.clear()
+    with ppo.reference_stepping():
+        ppo.train(tasks["masspoint-goal"], 128, seed=0, config=replace(ppo.MASSPOINT_PPO, **TINY_PPO))
+    assert not used

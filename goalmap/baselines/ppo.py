@@ -34,6 +34,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 from tqdm import tqdm  # text bars: tqdm.auto warns in notebooks without ipywidgets
 
+from goalmap.baselines.lean import lean_policy
 from goalmap.baselines.vec_env import (
     InstructionVecEnv,
     batched,
@@ -477,7 +478,7 @@ def train(task: Task, budget_steps: int, *, seed: int = 0, eval_every: int | Non
 
         # step 0 is scored before learn()'s first reset updates VecNormalize's statistics
         cb = _Evaluate(task, budget_steps, grid, follower_now, follower_now(), progress)
-        with unchecked_distributions():
+        with unchecked_distributions(), lean_policy(model.policy, fast_stepping()):
             model.learn(total_timesteps=budget_steps, callback=cb)
         follower = follower_now()
         follower.curve = cb.curve

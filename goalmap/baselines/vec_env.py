@@ -160,13 +160,15 @@ _FAST = {"on": True}
 
 @contextmanager
 def reference_stepping():
-    """Train, for the block, as before the two speed-ups below (the baseline of
+    """Train, for the block, as before the speed-ups below (the baseline of
     ``benchmarks/ppo_stepping.py`` and of the tests that show they change nothing): one Gymnasium
-    environment at a time through ``DummyVecEnv``, and torch's distributions checking their arguments.
+    environment at a time through ``DummyVecEnv``, torch's distributions checking their arguments, and
+    Stable-Baselines3's own policy functions.
 
-    The speed-ups, on by default: :class:`InstructionVecEnv` steps the environments as one, and the
-    policy's Gaussian skips the argument checks it makes at every step. A run trained either way is the
-    same run, bit for bit (``tests/test_baselines.py``); ``benchmarks/ppo_stepping.py`` measures the gain.
+    The speed-ups, on by default: :class:`InstructionVecEnv` steps the environments as one, the
+    policy's Gaussian skips the argument checks it makes at every step, and the policy runs through
+    :func:`goalmap.baselines.lean.lean_policy`. A run trained either way is the same run, bit for bit
+    (``tests/test_baselines.py``); ``benchmarks/ppo_stepping.py`` measures the gain.
     """
     previous = _FAST["on"]
     _FAST["on"] = False
