@@ -159,13 +159,12 @@ def _perturbed_ours(follower, task, seed) -> dict:
 PICKED = {("data-efficiency", "ours"), ("data-efficiency", "ppo")}
 
 
-def _grid_curve(task, buffer, demos, grid, seed, profile, *, picked: bool = True) -> list:
-    """Ours along E1's and E4's budget grid: :func:`_follower_curve`, with the fits experiment C1 picked for
-    the task where ``picked`` (:func:`goalmap.experiments.fits.grid_fits`; the profile's where it picked
-    none)."""
+def _grid_curve(task, buffer, demos, grid, seed, profile) -> list:
+    """Ours along E1's budget grid: :func:`_follower_curve`, with the fits experiment C1 picked for the task
+    (:func:`goalmap.experiments.fits.grid_fits`; the profile's where it picked none)."""
     from goalmap.experiments.fits import grid_fits
 
-    config, warm = grid_fits(task.name, profile) if picked else (None, False)
+    config, warm = grid_fits(task.name, profile)
     return _follower_curve(task, buffer, demos, grid, seed, profile, config=config, warm=warm)
 
 
@@ -314,7 +313,7 @@ def run_noise_ablation(task_name: str, method: str, seed: int, profile: str, cfg
     task = make_task(task_name)
     demos = task.demonstrate(cfg.demos_per_instruction, seed)
     buffer = explore_for(task, max(cfg.grid), demos, noise=sigma, seed=seed)
-    return _grid_curve(task, buffer, demos, cfg.grid, seed, profile, picked=("noise-ablation", method) in PICKED)
+    return _follower_curve(task, buffer, demos, cfg.grid, seed, profile)
 
 
 # -- the settings a run depends on ------------------------------------------------------
@@ -390,5 +389,5 @@ NOISE_ABLATION = register_experiment(Experiment(
     configs={"quick": NoiseAblationConfig(grid=(500, 1_000, 2_000), demos_per_instruction=3),
              "full": NoiseAblationConfig()},
     methods=tuple(f"ours-sigma{s}" for s in NoiseAblationConfig().sigmas),
-    runner=run_noise_ablation, chapter="notebooks/09_noise_ablation", settings=_picked_settings("noise-ablation"),
+    runner=run_noise_ablation, chapter="notebooks/09_noise_ablation", settings=method_settings,
 ))
