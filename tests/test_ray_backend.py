@@ -7,6 +7,7 @@ in one xdist group: one cluster, one test at a time.
 
 import json
 import os
+import secrets
 import signal
 import socket
 import subprocess
@@ -50,6 +51,14 @@ def _processes_mentioning(text: str) -> list[int]:
 def cluster():
     """The address of a 2-CPU Ray cluster on 127.0.0.1, for this module."""
     temp = tempfile.mkdtemp(prefix="gm-ray-", dir="/tmp")  # short: Ray's socket paths live inside it
+    # Ray starts clusters with token authentication: a token of this cluster's own, for the head, this
+    # process and the drivers it starts (they inherit the environment)
+    token = Path(temp) / "auth_token"
+    token.write_text(secrets.token_hex(32))
+    token.chmod(0o600)
+    auth = {"RAY_AUTH_MODE": "token", "RAY_AUTH_TOKEN_PATH": str(token)}
+    saved = {k: os.environ.get(k) for k in auth}
+    os.environ.update(auth)
     port = _free_port()
     ray_cli = Path(sys.executable).with_name("ray")
     head = subprocess.Popen([str(ray_cli), "start", "--head", "--block", "--node-ip-address=127.0.0.1",
@@ -77,6 +86,11 @@ def cluster():
             os.kill(pid, signal.SIGKILL)
         except ProcessLookupError:
             pass
+    for k, v in saved.items():
+        if v is None:
+            os.environ.pop(k, None)
+        else:
+            os.environ[k] = v
 
 
 def _what_was_measured(path: Path) -> dict:
