@@ -4,6 +4,7 @@ import io
 import json
 
 import pytest
+import torch
 
 from goalmap import cli, timing
 from goalmap.experiments import experiment_names, plan_runs, read_result
@@ -251,3 +252,90 @@ def test_compute_spent_sums_the_wall_times_per_experiment_and_method():
         ("noise-ablation", "ours-sigma0.1", 1, 120.0)]
     text = compute_markdown(rows)
     assert "| E1 | ours | 2 | 2 min 00 s | 25% |" in text and "| all |  | 4 | 8 min 00 s | 100% |" in text
+
+
+def test_d1_and_e4_fit_the_trajectory_tasks_more_cheaply_where_kept_and_on_the_full_profile_only(monkeypatch):
+    from goalmap.experiments import fits
+    from goalmap.experiments.definitions import NOISE_ABLATION, method_settings
+    from goalmap.experiments.demo_efficiency import DEMO_EFFICIENCY
+
+    monkeypatch.setattr(fits, "KEPT_FITS", {"demo-efficiency": ("reacher-traj",), "noise-ablation": ("reacher-traj",)})
+    config, warm = fits.experiment_fits("demo-efficiency", "reacher-traj", "full")
+    assert config == fits.variant_config("ours-default-short", "full") and config.distance.batches_per_epoch == 50
+    assert warm is False
+    assert fits.experiment_fits("noise-ablation", "reacher-traj", "full") == (None, "encoder")
+    assert fits.experiment_fits("noise-ablation", "masspoint-traj", "full") == (None, False)  # tried, not kept
+    assert fits.experiment_fits("noise-ablation", "masspoint-traj", "full", candidate=True) == (None, "encoder")
+    for experiment in ("demo-efficiency", "noise-ablation"):
+        assert fits.experiment_fits(experiment, "reacher-traj", "quick") == (None, False)
+        assert fits.experiment_fits(experiment, "masspoint-goal", "full", candidate=True) == (None, False)
+    assert fits.experiment_fits("data-efficiency", "reacher-traj", "full") == (None, False)  # E1: grid_fits
+    s = DEMO_EFFICIENCY.settings("reacher-traj", "ours", "full")
+    assert s["follower"]["distance"]["patience"] == 5 and "warm_start" not in s
+    assert s != method_settings("reacher-traj", "ours", "full")  # new runs
+    s = NOISE_ABLATION.settings("reacher-traj", "ours-sigma0.5", "full")
+    assert s["warm_start"] == "encoder" and s["follower"] == method_settings("reacher-traj", "ours", "full")["follower"]
+    for task, profile in (("reacher-goal", "full"), ("reacher-traj", "quick"), ("masspoint-traj", "full")):
+        assert NOISE_ABLATION.settings(task, "ours-sigma0.1", profile) == method_settings(task, "ours-sigma0.1",
+                                                                                         profile)
+    for task, profile in (("reacher-goal", "full"), ("reacher-traj", "quick")):
+        assert DEMO_EFFICIENCY.settings(task, "ours", profile) == method_settings(task, "ours", profile)
+
+
+def test_the_kept_fits_of_d1_and_e4_are_their_rule_on_the_committed_runs():
+    from goalmap.experiments import PROJECT_ROOT, fits
+    from goalmap.experiments.results import load_results
+
+    for experiment, tried in fits.CANDIDATE_FITS.items():
+        rows = fits.compare_fits(load_results(PROJECT_ROOT / "results", experiment), experiment)
+        judged = {r["task"] for r in rows}
+        kept = {t for t in judged if all(r["within"] for r in rows if r["task"] == t)}
+        assert set(fits.KEPT_FITS[experiment]) == kept, experiment
+        assert judged <= set(tried), experiment
+
+
+def test_a_warm_started_encoder_alone_leaves_dist_phi_as_a_fit_from_scratch():
+    from goalmap.experiments.definitions import follower
+    from goalmap.exploration import explore_for
+    from goalmap.tasks import make_task
+
+    task = make_task("masspoint-traj")
+    demos = task.demonstrate(2, 0)
+    buffer = explore_for(task, 1_000, demos, seed=0)
+    small = follower("quick").fit(task, buffer.head(500), demos, seed=0)
+    cold = follower("quick").fit(task, buffer, demos, seed=0)
+    both = follower("quick").fit(task, buffer, demos, seed=0, warm_start=small)
+    enc = follower("quick").fit(task, buffer, demos, seed=0, warm_start=small, warm_distance=False)
+    nets = {"encoder": lambda f: f.encoder.model, "distance": lambda f: f.distance.net}
+    weights = lambda f, part: torch.cat([p.flatten() for p in nets[part](f).state_dict().values()])  # noqa: E731
+    assert torch.equal(weights(enc, "encoder"), weights(both, "encoder"))  # the same warm-started encoder
+    assert not torch.equal(weights(enc, "encoder"), weights(cold, "encoder"))
+    redone = weights(enc, "distance")
+    enc.fit_distance(task, demos, seed=0)  # Dist_phi retrained from scratch on the same encoder and buffer
+    assert torch.equal(weights(enc, "distance"), redone)
+    assert not torch.equal(weights(enc, "distance"), weights(both, "distance"))
+
+
+def _fits_record(task, method, seed, scores, follower, wall=10.0):
+    return {"task": task, "method": method, "seed": seed, "profile": "full", "wall_time_s": wall,
+            "settings": {"follower": follower}, "curve": [{"steps": 100 * (i + 1), "score": s}
+                                                          for i, s in enumerate(scores)]}
+
+
+def test_compare_fits_judges_the_shorter_fits_against_the_full_fits_point_by_point():
+    from goalmap.experiments import fits
+    from goalmap.tasks import make_task
+
+    task = make_task("masspoint-traj")
+    short = json.loads(json.dumps(fits.variant_config("ours-default-short", "full").resolved(task)))
+    full = json.loads(json.dumps(fits.follower_config("full").resolved(task)))
+    old = [_fits_record(task.name, "ours", s, [0.30 + 0.01 * s, 0.10 + 0.01 * s], full, 40.0) for s in range(5)]
+    good = [_fits_record(task.name, "ours", s, [0.25, 0.12], short) for s in range(5)]
+    (row,) = fits.compare_fits(old + good, "demo-efficiency")
+    assert row["within"] and row["n"] == 5 and row["n_full"] == 5 and row["full_wall_s"] / row["wall_s"] == 4.0
+    bad = [_fits_record(task.name, "ours", s, [0.25, 0.2], short) for s in range(5)]
+    (row,) = fits.compare_fits(old + bad, "demo-efficiency")
+    assert not row["within"] and row["worst"]["x"] == 200 and row["worst"]["mean"] == pytest.approx(0.2)
+    assert "| `masspoint-traj` | ours | 5 |" in fits.compare_fits_markdown([row])
+    assert fits.compare_fits(old, "demo-efficiency") == []  # nothing to compare
+    assert fits.compare_fits(old + good, "data-efficiency") == []  # E1 is judged by C1 (grid_fits)

@@ -13,7 +13,9 @@ is the environment steps of those demonstrations, as BC's.
 Only ``Dist_phi`` depends on the demonstrations (the trajectory encoder is
 fitted on the buffer alone), so one fit serves the grid: the first point
 fits the follower, the others retrain ``Dist_phi`` with the same seed,
-which gives the same follower a full fit would.
+which gives the same follower a full fit would. On the trajectory tasks the
+full profile fits with C1's shorter fits where they kept D1's curve
+(:data:`goalmap.experiments.fits.KEPT_FITS`).
 """
 
 from __future__ import annotations
@@ -22,7 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from goalmap.experiments.definitions import _perturbed_ours, _point, follower, method_settings
+from goalmap.experiments.definitions import _perturbed_ours, _point, fits_settings, follower
+from goalmap.experiments.fits import experiment_fits
 from goalmap.experiments.registry import Experiment, register_experiment
 from goalmap.tasks import make_task
 
@@ -46,11 +49,13 @@ def run_demo_efficiency(task_name: str, method: str, seed: int, profile: str, cf
     retrained. The last point holds the robust evaluation (:data:`~goalmap.experiments.definitions.PERTURBED`).
     """
     from goalmap.exploration import GEPConfig, explore_for
+    from goalmap.follower import InstructionFollower
 
     if method != "ours":
         raise ValueError(f"method must be 'ours', got {method!r}")
     task = make_task(task_name)
     focused = GEPConfig.for_task(task).focus_fraction > 0
+    config, _ = experiment_fits("demo-efficiency", task_name, profile)  # C1's shorter fits on trajectory tasks
     top = int(max(cfg.demos))
     demos = task.demonstrate(top, seed)  # as BC's demo curve in E1: the same rows, the same subsets
     rank = np.arange(len(demos)) % top
@@ -59,7 +64,8 @@ def run_demo_efficiency(task_name: str, method: str, seed: int, profile: str, cf
         sub = demos.subset(np.flatnonzero(rank < n))
         if ours is None or focused:
             buffer = explore_for(task, cfg.explore_steps, sub, seed=seed)  # sees only these demonstrations
-            ours = follower(profile).fit(task, buffer, sub, seed=seed)
+            ours = follower(profile) if config is None else InstructionFollower(config)
+            ours.fit(task, buffer, sub, seed=seed)
         else:
             ours.fit_distance(task, sub, seed=seed)
         out.append(_point(sub.steps, ours.evaluate(task, seed=seed), task, demos=n,
@@ -74,7 +80,7 @@ DEMO_EFFICIENCY = register_experiment(Experiment(
     units={"ours": "demonstration steps"},
     configs={"quick": DemoEfficiencyConfig(explore_steps=2_000, demos=(1, 3)), "full": DemoEfficiencyConfig()},
     methods=("ours",), runner=run_demo_efficiency, chapter="notebooks/06_data_efficiency",
-    settings=method_settings,
+    settings=fits_settings("demo-efficiency"),
 ))
 
 __all__ = ["DEMO_EFFICIENCY", "DemoEfficiencyConfig", "run_demo_efficiency"]

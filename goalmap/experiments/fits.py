@@ -72,4 +72,94 @@ def grid_fits(task_name: str, profile: str):
     return variant_config(method, profile), VARIANTS[method][0]
 
 
-__all__ = ["PICKS", "VARIANTS", "base_follower_config", "follower_config", "grid_fits", "variant_config"]
+_TRAJECTORY_TASKS = ("masspoint-traj", "reacher-traj")
+
+#: Cheaper fits tried in experiments besides E1 on the full profile, per experiment and task:
+#: ``(variant, warm)``, the settings of C1's variant (``None``: the profile's) and the warm start along the
+#: grid (``False``, or ``"encoder"``: the autoencoder's fit starts from the previous budget's, ``Dist_phi`` is
+#: trained from scratch). Only on the trajectory tasks, where the autoencoder's fits are most of a run's
+#: time; the goal tasks keep the full fits, as C1 saw the shorter or warm-started ``Dist_phi`` fits move
+#: E1's masspoint-goal curve.
+#:
+#: - D1 fits each number of demonstrations on its own buffer, so there is no earlier fit of the same buffer
+#:   to warm-start from: C1's shorter fits alone (``ours-default-short``).
+#: - E4 compares noise levels, so all three are fitted alike.
+CANDIDATE_FITS = {
+    "demo-efficiency": {task: ("ours-default-short", False) for task in _TRAJECTORY_TASKS},
+    "noise-ablation": {task: (None, "encoder") for task in _TRAJECTORY_TASKS},
+}
+
+#: The tasks on which each experiment fits ours with its :data:`CANDIDATE_FITS`: where runs with them kept
+#: every point of the committed curves (every noise level of E4, every number of demonstrations of D1)
+#: within the seeds' 95% interval of the full fits' runs, or below it (:func:`compare_fits` on the committed
+#: runs; ``tests/test_cost.py`` and chapter 6 check it). Elsewhere the full fits stay.
+KEPT_FITS = {"demo-efficiency": (), "noise-ablation": ()}
+
+
+def experiment_fits(experiment: str, task_name: str, profile: str, *, candidate: bool = False):
+    """``(config, warm)``: the follower's settings (``None``: the profile's) and warm start ``experiment``
+    fits ours with on ``task_name`` (:data:`KEPT_FITS`), ``(None, False)`` where it has none;
+    ``candidate``: the fits tried there (:data:`CANDIDATE_FITS`), kept or not."""
+    tried = CANDIDATE_FITS.get(experiment, {})
+    if profile != "full" or task_name not in tried or not (candidate or task_name in KEPT_FITS[experiment]):
+        return None, False
+    variant, warm = tried[task_name]
+    return (None if variant is None else variant_config(variant, profile)), warm
+
+
+def compare_fits(records: list, experiment: str, profile: str = "full") -> list[dict]:
+    """Per (task, method) of ``records`` (``experiment``'s runs, planned or not): the runs with the fits it
+    tried (:data:`CANDIDATE_FITS`) against those with the profile's, point by point (curves aligned by index, as
+    :func:`~goalmap.experiments.summary.mean_curve` aligns them).
+
+    Rows ``{"task", "method", "n", "n_full", "within"`` (at every point the cheaper fits' mean is at most
+    the upper end of the full fits' 95% interval), ``"worst"`` (that point: ``{"x", "mean", "high"}``),
+    ``"wall_s", "full_wall_s"}`` (mean wall time per run).
+    """
+    import json
+
+    import numpy as np
+
+    from goalmap.experiments.summary import mean_curve
+    from goalmap.tasks import make_task
+
+    rows = []
+    for task_name in sorted({r["task"] for r in records}):
+        task = make_task(task_name)
+        config, warm = experiment_fits(experiment, task_name, profile, candidate=True)
+        if config is None and not warm:
+            continue
+        full = json.loads(json.dumps(follower_config(profile).resolved(task)))
+        cheap = (full if config is None else json.loads(json.dumps(config.resolved(task))), warm or None)
+        for method in dict.fromkeys(r["method"] for r in records if r["task"] == task_name):
+            mine = [r for r in records if r["task"] == task_name and r["method"] == method
+                    and r.get("profile") == profile]
+            fits_of = lambda r: (r.get("settings", {}).get("follower"), r.get("settings", {}).get("warm_start"))  # noqa: E731
+            by = {"short": [r for r in mine if fits_of(r) == cheap], "full": [r for r in mine if fits_of(r) == (full, None)]}
+            if not by["short"] or not by["full"]:
+                continue
+            new, old = mean_curve(by["short"]), mean_curve(by["full"])
+            points = [{"x": float(x), "mean": float(m), "high": float(h)}
+                      for x, m, h in zip(new["x"], new["mean"], old["high"])]
+            rows.append({"task": task_name, "method": method, "n": len(by["short"]), "n_full": len(by["full"]),
+                         "within": all(p["mean"] <= p["high"] for p in points),
+                         "worst": max(points, key=lambda p: p["mean"] - p["high"]),
+                         "wall_s": float(np.mean([r["wall_time_s"] for r in by["short"]])),
+                         "full_wall_s": float(np.mean([r["wall_time_s"] for r in by["full"]]))})
+    return rows
+
+
+def compare_fits_markdown(rows: list, x_label: str = "steps") -> str:
+    """:func:`compare_fits` rows as Markdown."""
+    from goalmap.tables import markdown_table
+
+    table = [[f"`{r['task']}`", r["method"], r["n"], f"{r['wall_s']:.0f} s", f"{r['full_wall_s']:.0f} s",
+              f"{r['full_wall_s'] / r['wall_s']:.1f}x", "yes" if r["within"] else "no",
+              f"{r['worst']['mean']:.3f} vs {r['worst']['high']:.3f} at {r['worst']['x']:,.0f} {x_label}"]
+             for r in rows]
+    return markdown_table(["task", "method", "seeds", "wall / run", "full fits / run", "faster",
+                           "within the interval", "worst point (mean vs the upper end)"], table)
+
+
+__all__ = ["CANDIDATE_FITS", "KEPT_FITS", "PICKS", "VARIANTS", "base_follower_config", "compare_fits",
+           "compare_fits_markdown", "experiment_fits", "follower_config", "grid_fits", "variant_config"]
