@@ -163,8 +163,9 @@ class BCFollower:
         return x
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        """Actions for a batch of wrapper observations ``(n, observation_dim)``."""
-        with torch.no_grad():
+        """Actions for a batch of wrapper observations ``(n, observation_dim)``, with the config's torch
+        threads, as in training (a network's matrix products can round differently on another number)."""
+        with torch.no_grad(), torch_threads(self.config.torch_threads):
             return self.net(self._inputs(obs)).numpy()
 
     def rollout(self, task: Task) -> Trajectories:

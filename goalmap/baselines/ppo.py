@@ -309,12 +309,17 @@ class PPOFollower:
     def rollout(self, task: Task) -> Trajectories:
         """The followed trajectories, one per instruction of ``task``."""
         _check_fits(task, self.spec, "trained on")
-        return rollout_instructions(task, self.act, code_dim=self.spec["code_dim"])
+        with torch_threads(self.config.torch_threads):  # as in training: the same numbers on any machine
+            return rollout_instructions(task, self.act, code_dim=self.spec["code_dim"])
 
     def evaluate(self, task: Task) -> np.ndarray:
-        """Per-instruction scores ``(n_instructions,)``: one deterministic episode each, ``task.score``."""
+        """Per-instruction scores ``(n_instructions,)``: one deterministic episode each, ``task.score``.
+
+        Run with the config's torch threads, as the learning curve's evaluations are (a policy's matrix
+        products can round differently on another number of threads)."""
         _check_fits(task, self.spec, "trained on")
-        return evaluate(task, self.act, code_dim=self.spec["code_dim"])
+        with torch_threads(self.config.torch_threads):
+            return evaluate(task, self.act, code_dim=self.spec["code_dim"])
 
     def save(self, path) -> None:
         """Write the directory ``path``: ``model.zip`` (SB3's own), ``vecnormalize.npz`` (if any), ``ppo.json``.
