@@ -263,9 +263,11 @@ def test_d1_and_e4_fit_the_trajectory_tasks_more_cheaply_where_kept_and_on_the_f
     config, warm = fits.experiment_fits("demo-efficiency", "reacher-traj", "full")
     assert config == fits.variant_config("ours-default-short", "full") and config.distance.batches_per_epoch == 50
     assert warm is False
-    assert fits.experiment_fits("noise-ablation", "reacher-traj", "full") == (None, "encoder")
+    config, warm = fits.experiment_fits("noise-ablation", "reacher-traj", "full")
+    assert warm == "encoder" and config.distance == fits.follower_config("full").distance  # Dist_phi in full
+    assert config.encoders["gru-autoencoder"] == {"patience": 4}
     assert fits.experiment_fits("noise-ablation", "masspoint-traj", "full") == (None, False)  # tried, not kept
-    assert fits.experiment_fits("noise-ablation", "masspoint-traj", "full", candidate=True) == (None, "encoder")
+    assert fits.experiment_fits("noise-ablation", "masspoint-traj", "full", candidate=True)[1] == "encoder"
     for experiment in ("demo-efficiency", "noise-ablation"):
         assert fits.experiment_fits(experiment, "reacher-traj", "quick") == (None, False)
         assert fits.experiment_fits(experiment, "masspoint-goal", "full", candidate=True) == (None, False)
@@ -274,7 +276,9 @@ def test_d1_and_e4_fit_the_trajectory_tasks_more_cheaply_where_kept_and_on_the_f
     assert s["follower"]["distance"]["patience"] == 5 and "warm_start" not in s
     assert s != method_settings("reacher-traj", "ours", "full")  # new runs
     s = NOISE_ABLATION.settings("reacher-traj", "ours-sigma0.5", "full")
-    assert s["warm_start"] == "encoder" and s["follower"] == method_settings("reacher-traj", "ours", "full")["follower"]
+    full = method_settings("reacher-traj", "ours", "full")["follower"]
+    assert s["warm_start"] == "encoder" and s["follower"]["distance"] == full["distance"]
+    assert s["follower"]["encoder_config"]["patience"] == 4 and full["encoder_config"]["patience"] == 10
     for task, profile in (("reacher-goal", "full"), ("reacher-traj", "quick"), ("masspoint-traj", "full")):
         assert NOISE_ABLATION.settings(task, "ours-sigma0.1", profile) == method_settings(task, "ours-sigma0.1",
                                                                                          profile)

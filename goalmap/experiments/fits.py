@@ -47,12 +47,16 @@ def base_follower_config(method: str, profile: str):
     return follower_config(profile)
 
 
+def _with_fields(base, distance: dict, autoencoder: dict):
+    """``base`` (a ``FollowerConfig``) with those ``DistanceConfig`` and ``AutoencoderConfig`` fields set."""
+    encoders = {**base.encoders, "gru-autoencoder": {**base.encoders.get("gru-autoencoder", {}), **autoencoder}}
+    return replace(base, distance=replace(base.distance, **distance), encoders=encoders)
+
+
 def variant_config(method: str, profile: str):
     """The follower's settings of variant ``method`` on ``profile``."""
     _, distance, autoencoder, _ = VARIANTS[method]
-    base = base_follower_config(method, profile)
-    encoders = {**base.encoders, "gru-autoencoder": {**base.encoders.get("gru-autoencoder", {}), **autoencoder}}
-    return replace(base, distance=replace(base.distance, **distance), encoders=encoders)
+    return _with_fields(base_follower_config(method, profile), distance, autoencoder)
 
 
 #: C1's picks on the full profile: per task, the variant from the defaults that E1 fits ours with
@@ -75,18 +79,20 @@ def grid_fits(task_name: str, profile: str):
 _TRAJECTORY_TASKS = ("masspoint-traj", "reacher-traj")
 
 #: Cheaper fits tried in experiments besides E1 on the full profile, per experiment and task:
-#: ``(variant, warm)``, the settings of C1's variant (``None``: the profile's) and the warm start along the
-#: grid (``False``, or ``"encoder"``: the autoencoder's fit starts from the previous budget's, ``Dist_phi`` is
-#: trained from scratch). Only on the trajectory tasks, where the autoencoder's fits are most of a run's
-#: time; the goal tasks keep the full fits, as C1 saw the shorter or warm-started ``Dist_phi`` fits move
-#: E1's masspoint-goal curve.
+#: ``(Dist_phi fields, autoencoder fields, warm)``, the settings changed from the profile's and the warm start
+#: along the grid (``False``, or ``"encoder"``: the autoencoder's fit starts from the previous budget's,
+#: ``Dist_phi`` is trained from scratch). Only on the trajectory tasks, where the autoencoder's fits are most
+#: of a run's time; the goal tasks keep the full fits, as C1 saw the shorter or warm-started ``Dist_phi``
+#: fits move E1's masspoint-goal curve.
 #:
 #: - D1 fits each number of demonstrations on its own buffer, so there is no earlier fit of the same buffer
-#:   to warm-start from: C1's shorter fits alone (``ours-default-short``).
-#: - E4 compares noise levels, so all three are fitted alike.
+#:   to warm-start from: C1's shorter fits alone (``ours-default-short``'s settings).
+#: - E4 compares noise levels, so all three are fitted alike: the autoencoder as C1's pick fits it (warm
+#:   started, stopped after 4 epochs without progress), ``Dist_phi`` as the profile does (from scratch, in
+#:   full). A warm start alone, with the full patience, was not cheaper: the warm fit ran as many epochs.
 CANDIDATE_FITS = {
-    "demo-efficiency": {task: ("ours-default-short", False) for task in _TRAJECTORY_TASKS},
-    "noise-ablation": {task: (None, "encoder") for task in _TRAJECTORY_TASKS},
+    "demo-efficiency": {task: (*_SHORT, False) for task in _TRAJECTORY_TASKS},
+    "noise-ablation": {task: ({}, _SHORT[1], "encoder") for task in _TRAJECTORY_TASKS},
 }
 
 #: The tasks on which each experiment fits ours with its :data:`CANDIDATE_FITS`: where runs with them kept
@@ -103,8 +109,8 @@ def experiment_fits(experiment: str, task_name: str, profile: str, *, candidate:
     tried = CANDIDATE_FITS.get(experiment, {})
     if profile != "full" or task_name not in tried or not (candidate or task_name in KEPT_FITS[experiment]):
         return None, False
-    variant, warm = tried[task_name]
-    return (None if variant is None else variant_config(variant, profile)), warm
+    distance, autoencoder, warm = tried[task_name]
+    return _with_fields(follower_config(profile), distance, autoencoder), warm
 
 
 def compare_fits(records: list, experiment: str, profile: str = "full") -> list[dict]:
