@@ -184,7 +184,7 @@ class InstructionFollower:
 
     # -- training ----------------------------------------------------------------------
     def fit(self, task, buffer: Buffer, demos, *, seed: int = 0,
-            warm_start: "InstructionFollower | None" = None, warm_distance: bool = True) -> "InstructionFollower":
+            warm_start: "InstructionFollower | None" = None) -> "InstructionFollower":
         """Fit the encoder on the buffer's trajectories and train ``Dist_phi`` (Algorithm 1); keep ``buffer``.
 
         ``demos`` are demonstrations of ``task``'s instructions (at least one
@@ -195,8 +195,7 @@ class InstructionFollower:
         experiments' budget grids); its encoder's and ``Dist_phi``'s weights
         start this fit's training. It has seen nothing this buffer does not
         hold, so no data of a larger budget leaks into a smaller one; a
-        follower fitted on anything but a prefix is refused. ``warm_distance=False`` warm-starts the encoder
-        only (``Dist_phi`` is trained from scratch). Returns ``self``.
+        follower fitted on anything but a prefix is refused. Returns ``self``.
         """
         seed = check_seed(seed)
         buffer = self._check_buffer(task, buffer)
@@ -221,7 +220,7 @@ class InstructionFollower:
         self.space = GoalSpace.of(self.config.goal_space, task=task, buffer=buffer, encoder=self.encoder,
                                   points=self.config.goal_points)
         self._fit_distance(task, demo_tr, idx, seed, demo_codes=demo_codes,
-                           init=None if warm_start is None or not warm_distance else warm_start.distance)
+                           init=None if warm_start is None else warm_start.distance)
         return self
 
     def _check_warm_start(self, warm: "InstructionFollower", buffer: Buffer) -> None:

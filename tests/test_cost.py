@@ -4,7 +4,6 @@ import io
 import json
 
 import pytest
-import torch
 
 from goalmap import cli, timing
 from goalmap.experiments import experiment_names, plan_runs, read_result
@@ -254,39 +253,30 @@ def test_compute_spent_sums_the_wall_times_per_experiment_and_method():
     assert "| E1 | ours | 2 | 2 min 00 s | 25% |" in text and "| all |  | 4 | 8 min 00 s | 100% |" in text
 
 
-def test_d1_and_e4_fit_the_trajectory_tasks_more_cheaply_where_kept_and_on_the_full_profile_only(monkeypatch):
+def test_d1_fits_the_trajectory_tasks_more_cheaply_where_kept_and_on_the_full_profile_only(monkeypatch):
     from goalmap.experiments import fits
     from goalmap.experiments.definitions import NOISE_ABLATION, method_settings
     from goalmap.experiments.demo_efficiency import DEMO_EFFICIENCY
 
-    monkeypatch.setattr(fits, "KEPT_FITS", {"demo-efficiency": ("reacher-traj",), "noise-ablation": ("reacher-traj",)})
+    monkeypatch.setattr(fits, "KEPT_FITS", {"demo-efficiency": ("reacher-traj",)})
     config, warm = fits.experiment_fits("demo-efficiency", "reacher-traj", "full")
     assert config == fits.variant_config("ours-default-short", "full") and config.distance.batches_per_epoch == 50
     assert warm is False
-    config, warm = fits.experiment_fits("noise-ablation", "reacher-traj", "full")
-    assert warm == "encoder" and config.distance == fits.follower_config("full").distance  # Dist_phi in full
-    assert config.encoders["gru-autoencoder"] == {"patience": 4}
-    assert fits.experiment_fits("noise-ablation", "masspoint-traj", "full") == (None, False)  # tried, not kept
-    assert fits.experiment_fits("noise-ablation", "masspoint-traj", "full", candidate=True)[1] == "encoder"
-    for experiment in ("demo-efficiency", "noise-ablation"):
-        assert fits.experiment_fits(experiment, "reacher-traj", "quick") == (None, False)
-        assert fits.experiment_fits(experiment, "masspoint-goal", "full", candidate=True) == (None, False)
-    assert fits.experiment_fits("data-efficiency", "reacher-traj", "full") == (None, False)  # E1: grid_fits
+    assert fits.experiment_fits("demo-efficiency", "masspoint-traj", "full") == (None, False)  # tried, not kept
+    assert fits.experiment_fits("demo-efficiency", "masspoint-traj", "full", candidate=True)[0] == config
+    assert fits.experiment_fits("demo-efficiency", "reacher-traj", "quick") == (None, False)
+    assert fits.experiment_fits("demo-efficiency", "masspoint-goal", "full", candidate=True) == (None, False)
+    assert fits.experiment_fits("noise-ablation", "reacher-traj", "full", candidate=True) == (None, False)
     s = DEMO_EFFICIENCY.settings("reacher-traj", "ours", "full")
     assert s["follower"]["distance"]["patience"] == 5 and "warm_start" not in s
     assert s != method_settings("reacher-traj", "ours", "full")  # new runs
-    s = NOISE_ABLATION.settings("reacher-traj", "ours-sigma0.5", "full")
-    full = method_settings("reacher-traj", "ours", "full")["follower"]
-    assert s["warm_start"] == "encoder" and s["follower"]["distance"] == full["distance"]
-    assert s["follower"]["encoder_config"]["patience"] == 4 and full["encoder_config"]["patience"] == 10
     for task, profile in (("reacher-goal", "full"), ("reacher-traj", "quick"), ("masspoint-traj", "full")):
-        assert NOISE_ABLATION.settings(task, "ours-sigma0.1", profile) == method_settings(task, "ours-sigma0.1",
-                                                                                         profile)
-    for task, profile in (("reacher-goal", "full"), ("reacher-traj", "quick")):
         assert DEMO_EFFICIENCY.settings(task, "ours", profile) == method_settings(task, "ours", profile)
+    assert NOISE_ABLATION.settings("reacher-traj", "ours-sigma0.5", "full") == method_settings(
+        "reacher-traj", "ours-sigma0.5", "full")
 
 
-def test_the_kept_fits_of_d1_and_e4_are_their_rule_on_the_committed_runs():
+def test_the_kept_fits_of_d1_are_its_rule_on_the_committed_runs():
     from goalmap.experiments import PROJECT_ROOT, fits
     from goalmap.experiments.results import load_results
 
@@ -296,28 +286,6 @@ def test_the_kept_fits_of_d1_and_e4_are_their_rule_on_the_committed_runs():
         kept = {t for t in judged if all(r["within"] for r in rows if r["task"] == t)}
         assert set(fits.KEPT_FITS[experiment]) == kept, experiment
         assert judged <= set(tried), experiment
-
-
-def test_a_warm_started_encoder_alone_leaves_dist_phi_as_a_fit_from_scratch():
-    from goalmap.experiments.definitions import follower
-    from goalmap.exploration import explore_for
-    from goalmap.tasks import make_task
-
-    task = make_task("masspoint-traj")
-    demos = task.demonstrate(2, 0)
-    buffer = explore_for(task, 1_000, demos, seed=0)
-    small = follower("quick").fit(task, buffer.head(500), demos, seed=0)
-    cold = follower("quick").fit(task, buffer, demos, seed=0)
-    both = follower("quick").fit(task, buffer, demos, seed=0, warm_start=small)
-    enc = follower("quick").fit(task, buffer, demos, seed=0, warm_start=small, warm_distance=False)
-    nets = {"encoder": lambda f: f.encoder.model, "distance": lambda f: f.distance.net}
-    weights = lambda f, part: torch.cat([p.flatten() for p in nets[part](f).state_dict().values()])  # noqa: E731
-    assert torch.equal(weights(enc, "encoder"), weights(both, "encoder"))  # the same warm-started encoder
-    assert not torch.equal(weights(enc, "encoder"), weights(cold, "encoder"))
-    redone = weights(enc, "distance")
-    enc.fit_distance(task, demos, seed=0)  # Dist_phi retrained from scratch on the same encoder and buffer
-    assert torch.equal(weights(enc, "distance"), redone)
-    assert not torch.equal(weights(enc, "distance"), weights(both, "distance"))
 
 
 def _fits_record(task, method, seed, scores, follower, wall=10.0):

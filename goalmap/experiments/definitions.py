@@ -107,12 +107,11 @@ def follower(profile: str):
 PERTURBED = PerturbedStarts()
 
 
-def _follower_curve(task, buffer, demos, grid, seed, profile, *, config=None, warm=False, extra=None):
+def _follower_curve(task, buffer, demos, grid, seed, profile, *, config=None, warm: bool = False, extra=None):
     """Ours at every budget ``b`` of ``grid``: fit on the buffer's first ``b`` steps and follow (``steps = b``).
 
     ``config``: the follower's settings (default: the profile's); ``warm``: each fit starts from the
-    previous budget's (experiment C1; ``"encoder"``: the encoder's fit only, ``Dist_phi`` from scratch);
-    ``extra(head)``: more fields for each point (T1's oracle).
+    previous budget's (experiment C1); ``extra(head)``: more fields for each point (T1's oracle).
     The last point also holds the robust evaluation (``"perturbed"``, :data:`PERTURBED`).
     """
     from goalmap import fit_cache
@@ -129,8 +128,7 @@ def _follower_curve(task, buffer, demos, grid, seed, profile, *, config=None, wa
 
         def fit_and_follow():
             nonlocal prev
-            f = InstructionFollower(config).fit(task, head, demos, seed=seed, warm_start=prev if warm else None,
-                                                warm_distance=warm != "encoder")
+            f = InstructionFollower(config).fit(task, head, demos, seed=seed, warm_start=prev if warm else None)
             scores = f.evaluate(task, seed=seed)
             prev = f
             point = {"steps": int(b), "steps_spent": int(head.steps), "score": float(scores.mean()),
@@ -315,8 +313,7 @@ def run_noise_ablation(task_name: str, method: str, seed: int, profile: str, cfg
     task = make_task(task_name)
     demos = task.demonstrate(cfg.demos_per_instruction, seed)
     buffer = explore_for(task, max(cfg.grid), demos, noise=sigma, seed=seed)
-    config, warm = experiment_fits("noise-ablation", task_name, profile)
-    return _follower_curve(task, buffer, demos, cfg.grid, seed, profile, config=config, warm=warm)
+    return _follower_curve(task, buffer, demos, cfg.grid, seed, profile)
 
 
 # -- the settings a run depends on ------------------------------------------------------
@@ -355,9 +352,8 @@ def fits_settings(experiment: str):
     def settings(task_name: str, method: str, profile: str) -> dict:
         out = method_settings(task_name, method, profile)
         config, warm = experiment_fits(experiment, task_name, profile)
-        if method.startswith("ours"):
-            if config is not None:
-                out["follower"] = json.loads(json.dumps(config.resolved(make_task(task_name))))
+        if method.startswith("ours") and config is not None:
+            out["follower"] = json.loads(json.dumps(config.resolved(make_task(task_name))))
             if warm:
                 out["warm_start"] = warm
         return out
@@ -409,5 +405,5 @@ NOISE_ABLATION = register_experiment(Experiment(
     configs={"quick": NoiseAblationConfig(grid=(500, 1_000, 2_000), demos_per_instruction=3),
              "full": NoiseAblationConfig()},
     methods=tuple(f"ours-sigma{s}" for s in NoiseAblationConfig().sigmas),
-    runner=run_noise_ablation, chapter="notebooks/09_noise_ablation", settings=fits_settings("noise-ablation"),
+    runner=run_noise_ablation, chapter="notebooks/09_noise_ablation", settings=method_settings,
 ))

@@ -80,26 +80,23 @@ _TRAJECTORY_TASKS = ("masspoint-traj", "reacher-traj")
 
 #: Cheaper fits tried in experiments besides E1 on the full profile, per experiment and task:
 #: ``(Dist_phi fields, autoencoder fields, warm)``, the settings changed from the profile's and the warm start
-#: along the grid (``False``, or ``"encoder"``: the autoencoder's fit starts from the previous budget's,
-#: ``Dist_phi`` is trained from scratch). Only on the trajectory tasks, where the autoencoder's fits are most
-#: of a run's time; the goal tasks keep the full fits, as C1 saw the shorter or warm-started ``Dist_phi``
-#: fits move E1's masspoint-goal curve.
+#: along the grid (``False``: none). Only on the trajectory tasks, where the fits are most of a run's time;
+#: the goal tasks keep the full fits, as C1 saw the shorter ``Dist_phi`` fits move E1's masspoint-goal curve.
 #:
 #: - D1 fits each number of demonstrations on its own buffer, so there is no earlier fit of the same buffer
 #:   to warm-start from: C1's shorter fits alone (``ours-default-short``'s settings).
-#: - E4 compares noise levels, so all three are fitted alike: the autoencoder as C1's pick fits it (warm
-#:   started, stopped after 4 epochs without progress), ``Dist_phi`` as the profile does (from scratch, in
-#:   full). A warm start alone, with the full patience, was not cheaper: the warm fit ran as many epochs.
+#: - E4 keeps the full fits everywhere. C1's pick moved its curves at two noise levels (chapter 6), and the
+#:   autoencoder's part of it alone (warm starts, with or without the shorter patience; ``Dist_phi`` in
+#:   full) was not cheaper by more than about a tenth on masspoint-traj, where its fits cost most.
 CANDIDATE_FITS = {
     "demo-efficiency": {task: (*_SHORT, False) for task in _TRAJECTORY_TASKS},
-    "noise-ablation": {task: ({}, _SHORT[1], "encoder") for task in _TRAJECTORY_TASKS},
 }
 
 #: The tasks on which each experiment fits ours with its :data:`CANDIDATE_FITS`: where runs with them kept
-#: every point of the committed curves (every noise level of E4, every number of demonstrations of D1)
+#: every point of the committed curves (every number of demonstrations of D1)
 #: within the seeds' 95% interval of the full fits' runs, or below it (:func:`compare_fits` on the committed
 #: runs; ``tests/test_cost.py`` and chapter 6 check it). Elsewhere the full fits stay.
-KEPT_FITS = {"demo-efficiency": (), "noise-ablation": ()}
+KEPT_FITS = {"demo-efficiency": ()}
 
 
 def experiment_fits(experiment: str, task_name: str, profile: str, *, candidate: bool = False):
@@ -107,7 +104,7 @@ def experiment_fits(experiment: str, task_name: str, profile: str, *, candidate:
     fits ours with on ``task_name`` (:data:`KEPT_FITS`), ``(None, False)`` where it has none;
     ``candidate``: the fits tried there (:data:`CANDIDATE_FITS`), kept or not."""
     tried = CANDIDATE_FITS.get(experiment, {})
-    if profile != "full" or task_name not in tried or not (candidate or task_name in KEPT_FITS[experiment]):
+    if profile != "full" or task_name not in tried or not (candidate or task_name in KEPT_FITS.get(experiment, ())):
         return None, False
     distance, autoencoder, warm = tried[task_name]
     return _with_fields(follower_config(profile), distance, autoencoder), warm
