@@ -96,7 +96,7 @@ CANDIDATE_FITS = {
 #: every point of the committed curves (every number of demonstrations of D1)
 #: within the seeds' 95% interval of the full fits' runs, or below it (:func:`compare_fits` on the committed
 #: runs; ``tests/test_cost.py`` and chapter 6 check it). Elsewhere the full fits stay.
-KEPT_FITS = {"demo-efficiency": ()}
+KEPT_FITS = {"demo-efficiency": ("masspoint-traj",)}
 
 
 def experiment_fits(experiment: str, task_name: str, profile: str, *, candidate: bool = False):
