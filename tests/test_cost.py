@@ -308,6 +308,6 @@ def test_compare_fits_judges_the_shorter_fits_against_the_full_fits_point_by_poi
     bad = [_fits_record(task.name, "ours", s, [0.25, 0.2], short) for s in range(5)]
     (row,) = fits.compare_fits(old + bad, "demo-efficiency")
     assert not row["within"] and row["worst"]["x"] == 200 and row["worst"]["mean"] == pytest.approx(0.2)
-    assert "| `masspoint-traj` | ours | 5 |" in fits.compare_fits_markdown([row])
+    assert "| masspoint-traj | ours | 5 |" in fits.compare_fits_markdown([row])
     assert fits.compare_fits(old, "demo-efficiency") == []  # nothing to compare
     assert fits.compare_fits(old + good, "data-efficiency") == []  # E1 is judged by C1 (grid_fits)

@@ -156,7 +156,7 @@ def compare_fits_markdown(rows: list, x_label: str = "steps") -> str:
     """:func:`compare_fits` rows as Markdown."""
     from goalmap.tables import markdown_table
 
-    table = [[f"`{r['task']}`", r["method"], r["n"], f"{r['wall_s']:.0f} s", f"{r['full_wall_s']:.0f} s",
+    table = [[r["task"], r["method"], r["n"], f"{r['wall_s']:.0f} s", f"{r['full_wall_s']:.0f} s",
               f"{r['full_wall_s'] / r['wall_s']:.1f}x", "yes" if r["within"] else "no",
               f"{r['worst']['mean']:.3f} vs {r['worst']['high']:.3f} at {r['worst']['x']:,.0f} {x_label}"]
              for r in rows]
