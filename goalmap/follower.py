@@ -219,8 +219,8 @@ class InstructionFollower:
         self.buffer = buffer
         self.space = GoalSpace.of(self.config.goal_space, task=task, buffer=buffer, encoder=self.encoder,
                                   points=self.config.goal_points)
-        self._fit_distance(task, demo_tr, idx, seed, demo_codes=demo_codes,
-                           init=None if warm_start is None else warm_start.distance)
+        self._fit_distance(task, demo_tr, idx, seed, init=None if warm_start is None else warm_start.distance,
+                           demo_codes=demo_codes)
         return self
 
     def _check_warm_start(self, warm: "InstructionFollower", buffer: Buffer) -> None:

@@ -259,14 +259,13 @@ def test_d1_fits_the_trajectory_tasks_more_cheaply_where_kept_and_on_the_full_pr
     from goalmap.experiments.demo_efficiency import DEMO_EFFICIENCY
 
     monkeypatch.setattr(fits, "KEPT_FITS", {"demo-efficiency": ("reacher-traj",)})
-    config, warm = fits.experiment_fits("demo-efficiency", "reacher-traj", "full")
+    config = fits.experiment_fits("demo-efficiency", "reacher-traj", "full")
     assert config == fits.variant_config("ours-default-short", "full") and config.distance.batches_per_epoch == 50
-    assert warm is False
-    assert fits.experiment_fits("demo-efficiency", "masspoint-traj", "full") == (None, False)  # tried, not kept
-    assert fits.experiment_fits("demo-efficiency", "masspoint-traj", "full", candidate=True)[0] == config
-    assert fits.experiment_fits("demo-efficiency", "reacher-traj", "quick") == (None, False)
-    assert fits.experiment_fits("demo-efficiency", "masspoint-goal", "full", candidate=True) == (None, False)
-    assert fits.experiment_fits("noise-ablation", "reacher-traj", "full", candidate=True) == (None, False)
+    assert fits.experiment_fits("demo-efficiency", "masspoint-traj", "full") is None  # tried, not kept
+    assert fits.experiment_fits("demo-efficiency", "masspoint-traj", "full", candidate=True) == config
+    assert fits.experiment_fits("demo-efficiency", "reacher-traj", "quick") is None
+    assert fits.experiment_fits("demo-efficiency", "masspoint-goal", "full", candidate=True) is None
+    assert fits.experiment_fits("noise-ablation", "reacher-traj", "full", candidate=True) is None
     s = DEMO_EFFICIENCY.settings("reacher-traj", "ours", "full")
     assert s["follower"]["distance"]["patience"] == 5 and "warm_start" not in s
     assert s != method_settings("reacher-traj", "ours", "full")  # new runs

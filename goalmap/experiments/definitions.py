@@ -351,11 +351,9 @@ def fits_settings(experiment: str):
     :func:`method_settings`, with those fits where they are not the profile's."""
     def settings(task_name: str, method: str, profile: str) -> dict:
         out = method_settings(task_name, method, profile)
-        config, warm = experiment_fits(experiment, task_name, profile)
+        config = experiment_fits(experiment, task_name, profile)
         if method.startswith("ours") and config is not None:
             out["follower"] = json.loads(json.dumps(config.resolved(make_task(task_name))))
-            if warm:
-                out["warm_start"] = warm
         return out
 
     settings.__doc__ = f":func:`method_settings` of {experiment}, with its fits (:func:`fits_settings`)."

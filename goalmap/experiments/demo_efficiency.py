@@ -55,7 +55,7 @@ def run_demo_efficiency(task_name: str, method: str, seed: int, profile: str, cf
         raise ValueError(f"method must be 'ours', got {method!r}")
     task = make_task(task_name)
     focused = GEPConfig.for_task(task).focus_fraction > 0
-    config, _ = experiment_fits("demo-efficiency", task_name, profile)  # C1's shorter fits on trajectory tasks
+    config = experiment_fits("demo-efficiency", task_name, profile)  # C1's shorter fits on trajectory tasks
     top = int(max(cfg.demos))
     demos = task.demonstrate(top, seed)  # as BC's demo curve in E1: the same rows, the same subsets
     rank = np.arange(len(demos)) % top

@@ -79,8 +79,7 @@ def grid_fits(task_name: str, profile: str):
 _TRAJECTORY_TASKS = ("masspoint-traj", "reacher-traj")
 
 #: Cheaper fits tried in experiments besides E1 on the full profile, per experiment and task:
-#: ``(Dist_phi fields, autoencoder fields, warm)``, the settings changed from the profile's and the warm start
-#: along the grid (``False``: none). Only on the trajectory tasks, where the fits are most of a run's time;
+#: ``(Dist_phi fields, autoencoder fields)``, the settings changed from the profile's (no warm starts). Only on the trajectory tasks, where the fits are most of a run's time;
 #: the goal tasks keep the full fits, as C1 saw the shorter ``Dist_phi`` fits move E1's masspoint-goal curve.
 #:
 #: - D1 fits each number of demonstrations on its own buffer, so there is no earlier fit of the same buffer
@@ -89,7 +88,7 @@ _TRAJECTORY_TASKS = ("masspoint-traj", "reacher-traj")
 #:   autoencoder's part of it alone (warm starts, with or without the shorter patience; ``Dist_phi`` in
 #:   full) was not cheaper by more than about a tenth on masspoint-traj, where its fits cost most.
 CANDIDATE_FITS = {
-    "demo-efficiency": {task: (*_SHORT, False) for task in _TRAJECTORY_TASKS},
+    "demo-efficiency": {task: _SHORT for task in _TRAJECTORY_TASKS},
 }
 
 #: The tasks on which each experiment fits ours with its :data:`CANDIDATE_FITS`: where runs with them kept
@@ -100,14 +99,12 @@ KEPT_FITS = {"demo-efficiency": ("masspoint-traj",)}
 
 
 def experiment_fits(experiment: str, task_name: str, profile: str, *, candidate: bool = False):
-    """``(config, warm)``: the follower's settings (``None``: the profile's) and warm start ``experiment``
-    fits ours with on ``task_name`` (:data:`KEPT_FITS`), ``(None, False)`` where it has none;
-    ``candidate``: the fits tried there (:data:`CANDIDATE_FITS`), kept or not."""
+    """The follower's settings ``experiment`` fits ours with on ``task_name`` (:data:`KEPT_FITS`), or ``None``
+    (the profile's); ``candidate``: the fits tried there (:data:`CANDIDATE_FITS`), kept or not."""
     tried = CANDIDATE_FITS.get(experiment, {})
     if profile != "full" or task_name not in tried or not (candidate or task_name in KEPT_FITS.get(experiment, ())):
-        return None, False
-    distance, autoencoder, warm = tried[task_name]
-    return _with_fields(follower_config(profile), distance, autoencoder), warm
+        return None
+    return _with_fields(follower_config(profile), *tried[task_name])
 
 
 def compare_fits(records: list, experiment: str, profile: str = "full") -> list[dict]:
@@ -129,16 +126,16 @@ def compare_fits(records: list, experiment: str, profile: str = "full") -> list[
     rows = []
     for task_name in sorted({r["task"] for r in records}):
         task = make_task(task_name)
-        config, warm = experiment_fits(experiment, task_name, profile, candidate=True)
-        if config is None and not warm:
+        config = experiment_fits(experiment, task_name, profile, candidate=True)
+        if config is None:
             continue
         full = json.loads(json.dumps(follower_config(profile).resolved(task)))
-        cheap = (full if config is None else json.loads(json.dumps(config.resolved(task))), warm or None)
+        cheap = json.loads(json.dumps(config.resolved(task)))
         for method in dict.fromkeys(r["method"] for r in records if r["task"] == task_name):
             mine = [r for r in records if r["task"] == task_name and r["method"] == method
                     and r.get("profile") == profile]
-            fits_of = lambda r: (r.get("settings", {}).get("follower"), r.get("settings", {}).get("warm_start"))  # noqa: E731
-            by = {"short": [r for r in mine if fits_of(r) == cheap], "full": [r for r in mine if fits_of(r) == (full, None)]}
+            by = {k: [r for r in mine if r.get("settings", {}).get("follower") == v and "warm_start" not in r["settings"]]
+                  for k, v in (("short", cheap), ("full", full))}
             if not by["short"] or not by["full"]:
                 continue
             new, old = mean_curve(by["short"]), mean_curve(by["full"])
