@@ -335,13 +335,14 @@ def test_ppo_other_action_space_and_instruction_set(variant):
 
 
 #: The smallest budgets at which PPO clearly beat both references on seeds 0 to 3 (measured: MassPoint's
-#: score stays below 0.2 on every seed from 87,500 steps on; Reacher's below 0.15 at 10,000 steps).
-PPO_TEST_BUDGET = {"masspoint-goal": 90_000, "reacher-goal": 10_000}
+#: score, with experiment P1's settings, below 0.22 on every seed at 50,000 steps, 0.03 on seed 0; with SB3's
+#: defaults it took 87,500 steps to stay below 0.2; Reacher's below 0.15 at 10,000 steps).
+PPO_TEST_BUDGET = {"masspoint-goal": 50_000, "reacher-goal": 10_000}
 
 
-def _ppo_beats_references(task, budget, random_factor, untrained_factor):
+def _ppo_beats_references(task, budget, random_factor, untrained_factor, config=None):
     random = random_scores(task, 20, seed=0).mean()
-    f = ppo.train(task, budget, seed=0, eval_at=[0])
+    f = ppo.train(task, budget, seed=0, eval_at=[0], config=config)
     untrained, trained = f.curve[0]["score"], f.curve[-1]["score"]
     assert trained < random_factor * random, (trained, random)
     assert trained < untrained_factor * untrained, (trained, untrained)
@@ -349,12 +350,19 @@ def _ppo_beats_references(task, budget, random_factor, untrained_factor):
 
 @pytest.mark.slow
 def test_ppo_learns_masspoint_goal(tasks):
-    """PPO (SB3 defaults) on MassPoint beats random actions and its own untrained policy by a clear margin.
+    """PPO on MassPoint, with the settings the experiments train it with (experiment P1's pick: SB3's
+    defaults at three times the learning rate), beats random actions and its own untrained policy by a
+    clear margin.
 
     Random actions score about 1.1; the untrained policy drives straight ahead (about 0.49), which
     already beats them, so the test asks for a quarter of the first and half of the second.
     """
-    _ppo_beats_references(tasks["masspoint-goal"], PPO_TEST_BUDGET["masspoint-goal"], 0.25, 0.5)
+    from goalmap.experiments.definitions import ppo_settings
+
+    task = tasks["masspoint-goal"]
+    config = ppo_settings(task, "full")
+    assert config.learning_rate == pytest.approx(3 * ppo.MASSPOINT_PPO.learning_rate)  # P1's pick
+    _ppo_beats_references(task, PPO_TEST_BUDGET["masspoint-goal"], 0.25, 0.5, config)
 
 
 def test_ppo_learns_reacher_goal(tasks):

@@ -82,11 +82,12 @@ def test_autoencoder_reconstructs_held_out_trajectories(task):
     rng = np.random.default_rng(1)
     train = task.rollout(task.policy.sample(400, rng))
     test = task.rollout(task.policy.sample(100, rng))
-    config = AutoencoderConfig(epochs=100, batch_size=16, patience=100)
+    config = AutoencoderConfig(epochs=150, patience=150)  # the default mini-batches of 64
     enc = TrajectoryEncoder.fit(train, _bounds(task), config=config, seed=0)
     err = enc.reconstruction_error(test)
-    # Measured: mean error 0.050 on the held-out 100 (0.042 on the training 400), about 2000
-    # updates; a constant prediction of each trajectory's mean position errs by 0.23. Bound: 0.08.
+    # Measured: mean error about 0.05 on the held-out 100, in 150 epochs of 6 mini-batches (half the time
+    # of 100 epochs of 16 trajectories, which erred by about as much); a constant prediction of each
+    # trajectory's mean position errs by 0.23. Bound: 0.08.
     spread = np.linalg.norm(test.obs - test.obs.mean(axis=1, keepdims=True), axis=-1).mean()
     assert err.mean() < 0.08 < spread / 2
 
