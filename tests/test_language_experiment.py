@@ -164,6 +164,26 @@ def test_ours_onehot_is_experiment_1s_follower():
         assert json.dumps(p, sort_keys=True) == json.dumps(by_steps[p["steps"]], sort_keys=True)
 
 
+def test_buffer_ceiling_is_the_runs_own_buffers_best_and_bounds_one_hot():
+    """The oracle over each run's buffer, explored again: never below what ours with one-hot codes reaches on
+    it, and a run whose buffer cannot be explored again (another number of steps spent) is refused."""
+    from goalmap.experiments.language import buffer_ceiling
+
+    cfg = LanguageConfig(grid=(500, 1_000), demos_per_instruction=1, sentences_per_demo=2)
+    records = [{"experiment": "language", "task": "masspoint-goal", "method": "ours-onehot", "seed": seed,
+                "config": {"grid": list(cfg.grid), "demos_per_instruction": 1},
+                "curve": run_language("masspoint-goal", "ours-onehot", seed, "quick", cfg)} for seed in (0, 1)]
+    ceiling = buffer_ceiling(records)["masspoint-goal"]
+    assert sorted(ceiling) == [500, 1_000]
+    for b, rate in ceiling.items():
+        onehot = np.mean([next(p["success"] for p in r["curve"] if p["steps"] == b) for r in records])
+        assert onehot <= rate <= 1.0
+    assert buffer_ceiling(records, tasks=["reacher-goal"]) == {}
+    records[1]["curve"][0]["steps_spent"] += 1
+    with pytest.raises(ValueError, match="not the run's buffer"):
+        buffer_ceiling(records)
+
+
 def test_the_command_runs_the_quick_experiment(tmp_path, capsys):
     from goalmap.cli import main
 
@@ -301,7 +321,12 @@ def test_page_numbers_and_the_paraphrase_check():
     assert mg["reached"] == 5000 and mg["budgets"] == [5000] and mg["success"] == [pytest.approx(0.85)]
     assert mg["holds"] is True and paraphrase_check(records, level=0.9)[0]["holds"] is False
     assert mg["onehot_at_worst"] == pytest.approx(0.85)  # one-hot's own success at that budget
+    assert mg["oracle_at_worst"] is None  # no ceilings given
+    with_ceiling = paraphrase_check(records, ceilings={"masspoint-goal": {1000: 0.5, 5000: 0.95}})[0]
+    assert with_ceiling["oracle_at_worst"] == 0.95  # the ceiling at the least paraphrase success's budget
+    assert page_numbers(records, ceilings={"masspoint-goal": {5000: 0.95}})["l1-masspoint-goal-oracle-at-worst"] == "95%"
     numbers = page_numbers(records)
+    assert numbers["l1-masspoint-goal-oracle-at-worst"] == "n/a"
     assert numbers["l1-masspoint-goal-ours-english-paraphrase"] == "85%"
     assert numbers["l1-masspoint-goal-ours-english-paraphrase-read"] == "90%"
     assert numbers["l1-masspoint-goal-reached"] == "5,000 steps" and numbers["l1-masspoint-goal-holds"] == "yes"

@@ -52,9 +52,9 @@ import numpy as np
 from goalmap.experiments.registry import Experiment, register_experiment
 from goalmap.tasks import make_task
 
-__all__ = ["ENCODER_CHOICES", "LANGUAGE", "METHODS", "QUICK_TASKS", "LanguageConfig", "english_task",
-           "evaluate_splits", "paraphrase_check", "pick_encoder", "reading_markdown", "reading_rates", "run_language",
-           "split_table"]
+__all__ = ["ENCODER_CHOICES", "LANGUAGE", "METHODS", "QUICK_TASKS", "LanguageConfig", "buffer_ceiling",
+           "english_task", "evaluate_splits", "paraphrase_check", "pick_encoder", "reading_markdown", "reading_rates",
+           "run_language", "split_table"]
 
 METHODS = ("ours-onehot", "ours-english", "ours-english-raw", "bc-onehot", "bc-english")
 #: The order splits are shown in.
@@ -322,16 +322,52 @@ def split_table(records: list, *, budget: int | None = None) -> list[dict]:
     return rows
 
 
+def buffer_ceiling(records: list, tasks=None) -> dict:
+    """Per task of the ``ours-onehot`` runs of L1 ``records`` (only ``tasks``, if given) and per budget: the
+    mean over seeds of the oracle's success rate, ``{task: {budget: rate}}``.
+
+    The oracle is the best entry of the buffer per instruction by the task's metric (chapter 4): no mapping
+    from instructions to the buffer's policies, one-hot or English, succeeds more often on that buffer. Each
+    run's buffer is explored again as L1 explored it (E1's exploration, from the run's seed and
+    demonstrations), and checked to be the run's: the steps it spent at every budget must be the run's own,
+    else ``ValueError``.
+    """
+    from goalmap.experiments.trajectory_goals import oracle_of
+    from goalmap.exploration import explore_for
+
+    out = {}
+    for task_name in dict.fromkeys(r["task"] for r in records):
+        runs = [r for r in records if r["task"] == task_name and r["method"] == "ours-onehot"]
+        if not runs or (tasks is not None and task_name not in tasks):
+            continue
+        task, per = make_task(task_name), {}
+        oracle = oracle_of(task)
+        for r in runs:
+            cfg = r["config"]
+            demos = task.demonstrate(cfg["demos_per_instruction"], r["seed"])
+            buffer = explore_for(task, max(cfg["grid"]), demos, seed=r["seed"])
+            for p in r["curve"]:
+                head = buffer.head(p["steps"])
+                if int(head.steps) != p["steps_spent"]:
+                    raise ValueError(f"the buffer explored again for {task_name} seed {r['seed']} spent {head.steps} "
+                                     f"steps at the budget of {p['steps']:,}, the run {p['steps_spent']}: not the "
+                                     "run's buffer")
+                per.setdefault(p["steps"], []).append(oracle(head)["oracle_success"])
+        out[task_name] = {b: float(np.mean(v)) for b, v in per.items()}
+    return out
+
+
 def paraphrase_check(records: list, *, split: str = "paraphrase", level: float = 0.8, method: str = "ours-english",
-                     thresholds: dict | None = None) -> list[dict]:
+                     thresholds: dict | None = None, ceilings: dict | None = None) -> list[dict]:
     """The bar chapter 10 sets, per task of ``records``: at every budget from which ours with one-hot codes stays
     below the task's threshold (:func:`goalmap.experiments.summary.steps_to_threshold` of ``ours-onehot``),
     the mean success over seeds of ``method`` on ``split``.
 
     Rows: ``task``, ``reached`` (that first budget, ``None`` if never), ``budgets``, ``success`` (one mean
     per budget), ``worst`` (their least, ``None`` without budgets), ``onehot_at_worst`` (one-hot codes' own
-    mean success at the budget of ``worst``: what a sentence read right can at best reach there) and
-    ``holds`` (``worst >= level``; ``None`` without budgets).
+    mean success at the budget of ``worst``: what a sentence read right reaches there), ``oracle_at_worst``
+    (with ``ceilings``, :func:`buffer_ceiling`'s rate at that budget: what no instruction set can beat there;
+    else ``None``) and ``holds`` (``worst >= level``; ``None`` without budgets).
     """
     from goalmap.experiments.summary import mean_curve, steps_to_threshold
     from goalmap.experiments.summary import thresholds as task_thresholds
@@ -350,24 +386,28 @@ def paraphrase_check(records: list, *, split: str = "paraphrase", level: float =
         baseline = [float(np.mean([next((p["success"] for p in r["curve"] if p["steps"] == b), np.nan)
                                    for r in onehot])) for b in budgets]
         worst = min(success) if success else None
+        at = budgets[int(np.argmin(success))] if success else None
+        ceiling = (ceilings or {}).get(task, {})
         rows.append({"task": task, "reached": reached, "budgets": budgets, "success": success, "worst": worst,
                      "onehot_at_worst": baseline[int(np.argmin(success))] if success else None,
+                     "oracle_at_worst": ceiling.get(at) if at is not None else None,
                      "holds": None if worst is None else bool(worst >= level)})
     return rows
 
 
-def page_numbers(records: list, *, level: float = 0.8) -> dict:
+def page_numbers(records: list, *, level: float = 0.8, ceilings: dict | None = None) -> dict:
     """The numbers chapter 10's prose cites (glued, never typed), by name, as text.
 
     ``l1-<task>-<method>-<split>``: the success rate at the method's last point (``"n/a"`` where the records
     hold none); ``l1-<task>-<method>-<split>-read``: how often a sentence's code lies nearest its instruction's;
-    ``l1-<task>-ours-onehot``: one-hot's success; ``l1-<task>-reached``, ``-worst``, ``-onehot-at-worst``, ``-holds``:
-    :func:`paraphrase_check`; ``l1-level``, ``l1-seeds``, ``l1-budget`` (the last GEP budget).
+    ``l1-<task>-ours-onehot``: one-hot's success; ``l1-<task>-reached``, ``-worst``, ``-onehot-at-worst``,
+    ``-oracle-at-worst`` (with ``ceilings``: :func:`buffer_ceiling`), ``-holds``: :func:`paraphrase_check`;
+    ``l1-level``, ``l1-seeds``, ``l1-budget`` (the last GEP budget).
     """
     from goalmap.envs import task_names
 
     rows = split_table(records)
-    checks = {c["task"]: c for c in paraphrase_check(records, level=level)}
+    checks = {c["task"]: c for c in paraphrase_check(records, level=level, ceilings=ceilings)}
     last = max((p["steps"] for r in records if r["method"].startswith("ours") for p in r["curve"]), default=0)
     out = {"l1-level": f"{level:.0%}", "l1-seeds": str(max((r["n"] for r in rows), default=0)),
            "l1-budget": f"{last:,}"}
@@ -387,6 +427,8 @@ def page_numbers(records: list, *, level: float = 0.8) -> dict:
         out[f"l1-{task}-worst"] = "n/a" if c is None or c["worst"] is None else f"{c['worst']:.0%}"
         out[f"l1-{task}-onehot-at-worst"] = "n/a" if c is None or c["worst"] is None else \
             f"{c['onehot_at_worst']:.0%}"
+        out[f"l1-{task}-oracle-at-worst"] = "n/a" if c is None or c["oracle_at_worst"] is None else \
+            f"{c['oracle_at_worst']:.0%}"
         out[f"l1-{task}-holds"] = "n/a" if c is None or c["holds"] is None else ("yes" if c["holds"] else "no")
     trajs = [t for t in task_names() if t.endswith("-traj") and out[f"l1-{t}-ours-english-composition"] != "n/a"]
     out["l1-composition"] = (
