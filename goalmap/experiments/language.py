@@ -385,12 +385,11 @@ def paraphrase_check(records: list, *, split: str = "paraphrase", level: float =
                                   for r in mine])) for b in budgets]
         baseline = [float(np.mean([next((p["success"] for p in r["curve"] if p["steps"] == b), np.nan)
                                    for r in onehot])) for b in budgets]
-        worst = min(success) if success else None
-        at = budgets[int(np.argmin(success))] if success else None
-        ceiling = (ceilings or {}).get(task, {})
+        i = int(np.argmin(success)) if success else None  # the budget of the least success
+        worst = None if i is None else success[i]
         rows.append({"task": task, "reached": reached, "budgets": budgets, "success": success, "worst": worst,
-                     "onehot_at_worst": baseline[int(np.argmin(success))] if success else None,
-                     "oracle_at_worst": ceiling.get(at) if at is not None else None,
+                     "onehot_at_worst": None if i is None else baseline[i],
+                     "oracle_at_worst": None if i is None else (ceilings or {}).get(task, {}).get(budgets[i]),
                      "holds": None if worst is None else bool(worst >= level)})
     return rows
 
