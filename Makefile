@@ -34,9 +34,11 @@ test: notebooks browser
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest tests -m "not slow" -p no:cacheprovider
 
-# Build the book, executing every notebook (profile from GOALMAP_PROFILE, default full).
+# Build the book, executing every notebook (profile from GOALMAP_PROFILE, default full): first the
+# chapters not yet executed for these inputs, one per core (book/_ext/executed.py), then the build.
 book: $(STAMP)
-	mkdir -p _build && $(BIN)/jupyter-book build . -W --keep-going 2>&1 | tee _build/book.log
+	mkdir -p _build && $(BIN)/python book/_ext/executed.py --jobs $$(nproc) 2>&1 | tee _build/execute.log
+	$(BIN)/jupyter-book build . -W --keep-going 2>&1 | tee _build/book.log
 	@echo "HTML in _build/html/index.html"
 
 # JupyterLab with jupytext: every chapter (notebooks/*.md) opens as a notebook ("Open With > Notebook"),

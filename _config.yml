@@ -4,8 +4,11 @@ copyright: "2026"
 only_build_toc_files: true
 exclude_patterns: ["_build", ".venv", ".pytest_cache", "**/.pytest_cache", "**.ipynb", "**/.ipynb_checkpoints", "README.md", "book/_ext/**", "results/**", "benchmarks/**", "tests/**"]
 
+# Every chapter is executed when the book is built, into a cache keyed by a hash of everything its
+# outputs depend on (book/_ext/executed.py): changed inputs, fresh outputs; `make book` executes the
+# chapters in parallel first, and the notebook tests leave theirs there.
 execute:
-  execute_notebooks: force
+  execute_notebooks: cache
   timeout: 3600
   allow_errors: false
   stderr_output: show
@@ -32,6 +35,7 @@ html:
 sphinx:
   local_extensions:
     no_thebe: book/_ext  # no Thebe scripts (no live-code button; they log an error on every page)
+    executed: book/_ext  # the cache of executed chapters, by a hash of their inputs
   extra_extensions:
     - sphinx-mathjax-offline  # MathJax from the book's own _static, no CDN: math renders offline
   config:

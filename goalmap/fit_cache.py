@@ -13,7 +13,11 @@ flows from its seed), so a sweep can do each one once:
   bytes;
 - :func:`point`: a scored point of a follower's curve, keyed by what made it
   (the task, the follower's settings, the seed, the buffer prefix's bytes and
-  the demonstrations' bytes).
+  the demonstrations' bytes);
+- :func:`arrays`: any other pure computation that returns arrays, keyed by
+  its fields: the Reacher demonstrator's plan of a trajectory instruction
+  (about 7 s each, paid once per process before), keyed by the layout, the
+  instruction and the planner's settings.
 
 Every key also holds the library's :func:`~goalmap.version.code_hash`,
 so changed code never reads an old entry. A key holds the *data itself*
@@ -32,6 +36,7 @@ the fit would have returned, bit for bit (``tests/test_fit_cache.py``).
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import warnings
 from contextlib import contextmanager
@@ -39,10 +44,10 @@ from pathlib import Path
 
 import numpy as np
 
-from goalmap.io import sha256_file, torch_load_state, torch_save_atomic, write_json_atomic
+from goalmap.io import sha256_file, torch_load_state, torch_save_atomic, write_bytes_atomic, write_json_atomic
 from goalmap.version import code_hash
 
-__all__ = ["active", "digest", "encoder_fit", "point", "using"]
+__all__ = ["active", "arrays", "digest", "encoder_fit", "point", "using"]
 
 _ACTIVE: Path | None = None
 STATS = {"hits": 0, "misses": 0}
@@ -139,4 +144,25 @@ def point(fields: dict, compute):
     STATS["misses"] += 1
     value = compute()
     write_json_atomic(path, value, allow_nan=False)
+    return value
+
+
+def arrays(kind: str, fields: dict, compute):
+    """``compute()`` (a tuple of arrays), or the cached arrays of the same ``kind`` and ``fields``."""
+    if _ACTIVE is None:
+        return compute()
+    path = _folder(kind) / f"{_key(kind, fields)}.npz"
+    if path.is_file():
+        try:
+            with np.load(path, allow_pickle=False) as f:
+                value = tuple(f[f"a{i}"] for i in range(len(f.files)))
+            STATS["hits"] += 1
+            return value
+        except (OSError, ValueError, KeyError) as exc:
+            warnings.warn(f"fit cache: entry {path.name} does not read back ({exc}); computing again", stacklevel=2)
+    STATS["misses"] += 1
+    value = tuple(np.asarray(a) for a in compute())
+    buf = io.BytesIO()
+    np.savez(buf, **{f"a{i}": a for i, a in enumerate(value)})
+    write_bytes_atomic(path, buf.getvalue())
     return value

@@ -106,3 +106,30 @@ def test_a_sweep_shares_fits_between_experiments(tmp_path):
     assert e4["fit_cache"]["hits"] >= len(e4["curve"])  # every point of E4 was found
     alone = run_sweep(runs[1:], execute, results_dir=tmp_path / "alone", jobs=1, progress=False)
     assert json.loads(alone[0].read_text())["curve"] == e4["curve"]
+
+
+def test_a_cached_reacher_plan_is_the_plan_bit_for_bit(tmp_path):
+    import importlib
+
+    reacher_demo = importlib.import_module("goalmap.envs.reacher.demonstrator")  # the module, not its function
+
+    task = goalmap.make_task("reacher-traj")
+    cfg = reacher_demo.PlanConfig(samples=16, elites=4, iterations=2, refine_above=1e9)  # no refining search
+    way, tgt = task.instruction_points(np.array([0, 1]))
+    reacher_demo._plan_cached.cache_clear()  # the process's own cache, in front of the fit cache
+    fresh = reacher_demo.plan_reacher("default", task.targets, way[0], tgt[0], cfg)
+    with fit_cache.using(tmp_path):
+        hits = fit_cache.STATS["hits"]
+        plans = []
+        for _ in range(2):  # a miss, stored; then a hit
+            reacher_demo._plan_cached.cache_clear()
+            plans.append(reacher_demo.plan_reacher("default", task.targets, way[0], tgt[0], cfg))
+        assert fit_cache.STATS["hits"] == hits + 1
+        reacher_demo._plan_cached.cache_clear()
+        other = reacher_demo.plan_reacher("default", task.targets, way[1], tgt[1], cfg)
+        assert fit_cache.STATS["hits"] == hits + 1  # another instruction is never a hit
+    reacher_demo._plan_cached.cache_clear()
+    assert len(list((tmp_path / "reacher-plans").glob("*.npz"))) == 2
+    for plan in plans:
+        assert all(a.dtype == b.dtype and np.array_equal(a, b) for a, b in zip(plan, fresh))
+    assert not np.array_equal(other[1], fresh[1])

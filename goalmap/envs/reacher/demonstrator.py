@@ -121,6 +121,16 @@ def _plan_cached(action_space: str, targets: bytes, way: bytes, tgt: bytes, cfg:
     if action_space == "alt":  # the same torques, in the new space's actions: the same path exactly
         actions, qs = _plan_cached("default", targets, way, tgt, cfg)
         return np.linalg.solve(ALT_MAP, actions.T).T, qs
+    from dataclasses import asdict
+
+    from goalmap import fit_cache
+
+    fields = {"action_space": action_space, "targets": np.frombuffer(targets).tolist(),
+              "waypoint": np.frombuffer(way).tolist(), "target": np.frombuffer(tgt).tolist(), "plan": asdict(cfg)}
+    return fit_cache.arrays("reacher-plans", fields, lambda: _plan(action_space, targets, way, tgt, cfg))
+
+
+def _plan(action_space: str, targets: bytes, way: bytes, tgt: bytes, cfg: PlanConfig):
     targets = np.frombuffer(targets).reshape(-1, 2)
     way, tgt = np.frombuffer(way).reshape(1, 2), np.frombuffer(tgt).reshape(1, 2)
     rcfg = ReacherConfig(action_space=action_space)
@@ -145,7 +155,8 @@ def plan_reacher(action_space: str, targets, waypoint, target, cfg: PlanConfig =
 
     Found by the cross-entropy method over whole action sequences, scored by
     the trajectory metric in the simulator itself (a second, finer search
-    refines a plan that is not good enough); cached per layout. In the new
+    refines a plan that is not good enough); cached per layout, in this
+    process and, in a sweep, in its fit cache (:func:`goalmap.fit_cache.arrays`). In the new
     action space the plan is the original space's, mapped through
     :data:`~goalmap.envs.reacher.model.ALT_MAP` (same torques, same path).
     """
