@@ -148,21 +148,28 @@ def point(fields: dict, compute):
 
 
 def arrays(kind: str, fields: dict, compute):
-    """``compute()`` (a tuple of arrays), or the cached arrays of the same ``kind`` and ``fields``."""
+    """``compute()`` (a tuple of arrays), or the cached arrays of the same ``kind`` and ``fields``.
+
+    Under a lock per entry: a worker that needs an entry another is computing waits for it, then reads it."""
     if _ACTIVE is None:
         return compute()
+    from filelock import FileLock
+
     path = _folder(kind) / f"{_key(kind, fields)}.npz"
-    if path.is_file():
-        try:
-            with np.load(path, allow_pickle=False) as f:
-                value = tuple(f[f"a{i}"] for i in range(len(f.files)))
-            STATS["hits"] += 1
-            return value
-        except (OSError, ValueError, KeyError) as exc:
-            warnings.warn(f"fit cache: entry {path.name} does not read back ({exc}); computing again", stacklevel=2)
-    STATS["misses"] += 1
-    value = tuple(np.asarray(a) for a in compute())
-    buf = io.BytesIO()
-    np.savez(buf, **{f"a{i}": a for i, a in enumerate(value)})
-    write_bytes_atomic(path, buf.getvalue())
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with FileLock(f"{path}.lock"):  # a sweep's workers that need the same entry at once compute it once
+        if path.is_file():
+            try:
+                with np.load(path, allow_pickle=False) as f:
+                    value = tuple(f[f"a{i}"] for i in range(len(f.files)))
+                STATS["hits"] += 1
+                return value
+            except (OSError, ValueError, KeyError) as exc:
+                warnings.warn(f"fit cache: entry {path.name} does not read back ({exc}); computing again",
+                              stacklevel=2)
+        STATS["misses"] += 1
+        value = tuple(np.asarray(a) for a in compute())
+        buf = io.BytesIO()
+        np.savez(buf, **{f"a{i}": a for i, a in enumerate(value)})
+        write_bytes_atomic(path, buf.getvalue())
     return value

@@ -1,6 +1,7 @@
 """The sweep's shared fits (goalmap.fit_cache): a hit is the fit, bit for bit, and never another budget's."""
 
 import json
+import time
 
 import numpy as np
 import pytest
@@ -133,3 +134,24 @@ def test_a_cached_reacher_plan_is_the_plan_bit_for_bit(tmp_path):
     for plan in plans:
         assert all(a.dtype == b.dtype and np.array_equal(a, b) for a, b in zip(plan, fresh))
     assert not np.array_equal(other[1], fresh[1])
+
+
+def _slow_entry(folder, log):
+    def compute():
+        with open(log, "a") as f:
+            f.write("computed\n")
+        time.sleep(1.0)  # long enough for the other worker to ask for the entry meanwhile
+        return (np.arange(3.0),)
+
+    with fit_cache.using(folder):
+        return fit_cache.arrays("test-arrays", {"x": 1}, compute)[0].tolist()
+
+
+def test_workers_that_need_one_entry_at_once_compute_it_once(tmp_path):
+    import multiprocessing
+
+    log = tmp_path / "log"
+    with multiprocessing.get_context("fork").Pool(2) as pool:
+        out = pool.starmap(_slow_entry, [(str(tmp_path / "cache"), str(log))] * 2)
+    assert out == [[0.0, 1.0, 2.0]] * 2
+    assert log.read_text().count("computed") == 1
