@@ -58,6 +58,9 @@ def test_the_fingerprint_follows_every_input_and_nothing_else(executed, project,
     (project / "_build").mkdir()
     (project / "_build" / "figure.png").write_bytes(b"\0")
     assert executed.fingerprint(project) == first
+    chapter = project / "notebooks" / "01_a.md"  # a chapter's code is hashed by jupyter-cache, not here
+    chapter.write_text(chapter.read_text().replace("# A chapter", "# A chapter, retitled"))
+    assert executed.fingerprint(project) == first
     (project / "goalmap" / "core.py").write_text("X = 2\n")
     second = executed.fingerprint(project)
     assert second != first
@@ -74,7 +77,7 @@ def test_the_chapters_are_the_toc_pages_with_a_kernel(executed, project):
     assert executed.chapters(project) == [project / "notebooks" / "01_a.md"]
 
 
-def test_an_executed_chapter_is_found_again_and_a_changed_one_is_not(executed, project):
+def test_an_executed_chapter_is_found_again_and_one_whose_code_changed_is_not(executed, project):
     cache_dir = executed.cache_path(project)
     path = project / "notebooks" / "01_a.md"
     assert executed._missing(cache_dir, [path]) == [path]
@@ -83,5 +86,7 @@ def test_an_executed_chapter_is_found_again_and_a_changed_one_is_not(executed, p
     executed.store(cache_dir, path, notebook, 0.5)
     assert executed._missing(cache_dir, [path]) == []
     assert executed.cached(cache_dir) == {str(path): 0.5}
+    path.write_text(CHAPTER.replace("# A chapter", "# Prose changed"))
+    assert executed._missing(cache_dir, [path]) == []
     path.write_text(CHAPTER.replace("1 + 1", "1 + 2"))
     assert executed._missing(cache_dir, [path]) == [path]

@@ -3,11 +3,13 @@
 Jupyter Book executes every chapter when it builds the book (myst-nb, with
 ``execute_notebooks: cache``). As a Sphinx extension, this module points
 myst-nb's cache at ``_build/.jupyter_cache/<fingerprint>``, where the
-fingerprint hashes everything a chapter's outputs are made from: the library,
-the chapters, the book's pages, the committed results, the configuration, the
-pinned versions, and the profile and thread count of the environment. A build
-whose inputs changed finds an empty cache and executes the chapters again, so
-the cache never shows outputs of older code.
+fingerprint hashes everything the chapters' outputs are made from besides
+their own code: the library, the committed results, the configuration, the
+pinned versions, and the profile and thread count of the environment. Within
+that folder, jupyter-cache finds a chapter by the hash of its code cells. A
+change to the library or the results empties the cache, a change to one
+chapter's code re-executes that chapter, and a change to prose only executes
+nothing: the cache never shows outputs of older code.
 
 Two things fill the cache before the build reads it:
 
@@ -32,10 +34,10 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 CACHE = Path("_build") / ".jupyter_cache"  # under the project's root
-# What the chapters' outputs are made from (directories are walked; __pycache__ is skipped).
-INPUTS = ("goalmap", "notebooks", "book", "results", "_config.yml", "_toc.yml", "pyproject.toml",
-          "constraints.txt")
-SKIP_SUFFIXES = (".pyc", ".ipynb")
+# What the chapters' outputs are made from, besides their own code (directories are walked; __pycache__ is
+# skipped, and so are the chapters' sources and their generated .ipynb pairs: jupyter-cache hashes their code).
+INPUTS = ("goalmap", "notebooks", "results", "_config.yml", "pyproject.toml", "constraints.txt")
+SKIP_SUFFIXES = (".pyc", ".ipynb", ".md")
 ENVIRONMENT = ("GOALMAP_PROFILE", "OMP_NUM_THREADS")
 
 
