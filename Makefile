@@ -37,7 +37,7 @@ test-fast: $(STAMP)
 # Build the book, executing every notebook (profile from GOALMAP_PROFILE, default full): first the
 # chapters not yet executed for these inputs, one per core (book/_ext/executed.py), then the build.
 book: $(STAMP)
-	mkdir -p _build && $(BIN)/python book/_ext/executed.py --jobs $$(nproc) 2>&1 | tee _build/execute.log
+	mkdir -p _build && $(BIN)/python book/_ext/executed.py 2>&1 | tee _build/execute.log
 	$(BIN)/jupyter-book build . -W --keep-going 2>&1 | tee _build/book.log
 	@echo "HTML in _build/html/index.html"
 

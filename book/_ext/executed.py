@@ -192,6 +192,8 @@ def setup(app):
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="chapters executed at once")
+    # The cores this process may use (`nproc` would say 1: it obeys OMP_NUM_THREADS, which the Makefile sets).
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    parser.add_argument("--jobs", type=int, default=cores, help="chapters executed at once (default: one per core)")
     parser.add_argument("--timeout", type=int, default=3600, help="seconds a cell may take")
     sys.exit(execute_missing(jobs=parser.parse_args().jobs, timeout=parser.parse_args().timeout))
