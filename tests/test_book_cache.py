@@ -1,6 +1,7 @@
 """The book's cache of executed chapters (book/_ext/executed.py): keyed by every input of their outputs."""
 
-import importlib.util
+import importlib
+import sys
 from pathlib import Path
 
 import pytest
@@ -10,10 +11,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="module")
 def executed():
-    spec = importlib.util.spec_from_file_location("_executed_under_test", ROOT / "book" / "_ext" / "executed.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    if str(ROOT / "book" / "_ext") not in sys.path:  # importable by name, as Sphinx imports it: the executor's
+        sys.path.insert(0, str(ROOT / "book" / "_ext"))  # worker processes import its functions by name
+    return importlib.import_module("executed")
 
 
 CHAPTER = """---
@@ -90,3 +90,23 @@ def test_an_executed_chapter_is_found_again_and_one_whose_code_changed_is_not(ex
     assert executed._missing(cache_dir, [path]) == []
     path.write_text(CHAPTER.replace("1 + 1", "1 + 2"))
     assert executed._missing(cache_dir, [path]) == [path]
+
+
+def test_make_book_executes_the_missing_chapters_once_and_reports_a_failure(executed, project, capsys):
+    (project / "notebooks" / "02_b.md").write_text(CHAPTER.replace("print(1 + 1)", "raise ValueError('broken')"))
+    toc = project / "_toc.yml"
+    toc.write_text(toc.read_text() + "      - file: notebooks/02_b\n")
+    assert executed.execute_missing(jobs=2, root=project) == 1  # the broken chapter fails the command
+    cache_dir = executed.cache_path(project)
+    assert set(executed.cached(cache_dir)) == {str(project / "notebooks" / "01_a.md")}
+    out = capsys.readouterr().out
+    assert "2 chapters to execute" in out and "notebooks/02_b.md: FAILED" in out and "ValueError" in out
+    from jupyter_cache import get_cache
+
+    record = get_cache(str(cache_dir)).list_cache_records()[0]
+    cells = get_cache(str(cache_dir)).get_cache_bundle(record.pk).nb.cells
+    assert [o["text"] for c in cells if c.cell_type == "code" for o in c.outputs] == ["2\n"]
+    (project / "notebooks" / "02_b.md").unlink()
+    toc.write_text(toc.read_text().replace("      - file: notebooks/02_b\n", ""))
+    assert executed.execute_missing(jobs=2, root=project) == 0
+    assert "0 chapters to execute" in capsys.readouterr().out

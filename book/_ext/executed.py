@@ -163,20 +163,22 @@ def execute_missing(jobs: int = 2, timeout: int = 3600, root: Path = ROOT) -> in
     if not todo:
         return 0
     todo.sort(key=lambda p: -previous.get(str(p), 0.0))
-    failed = 0
+    failed, busy = 0, 0.0
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
         futures = [pool.submit(_execute, p, timeout) for p in todo]
         for future in tqdm(as_completed(futures), total=len(futures), desc="chapters", file=sys.stdout):
             path, notebook, seconds, error = future.result()
-            name = path.relative_to(root)
+            name, busy = path.relative_to(root), busy + seconds
             if error is None:
                 store(cache_dir, path, notebook, seconds)
                 tqdm.write(f"{name}: executed in {seconds:.1f} s")
             else:
                 failed += 1
                 tqdm.write(f"{name}: FAILED after {seconds:.1f} s\n{error}")
-    print(f"{len(todo)} chapters in {time.perf_counter() - t0:.0f} s of wall clock, {failed} failed")
+    wall = time.perf_counter() - t0
+    print(f"{len(todo)} chapters in {wall:.0f} s of wall clock ({busy:.0f} s of execution, {busy / wall:.2f}x "
+          f"with {jobs} at once), {failed} failed")
     return 1 if failed else 0
 
 
