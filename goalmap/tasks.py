@@ -29,7 +29,8 @@ from goalmap.trajectories import Demos, Trajectories, pad_after_end
 INSTRUCTION_SETS = ("onehot", "random-binary", "english")
 
 #: The last demonstrations drawn, by (task identity, count, seed, demonstrator settings): a seeded
-#: draw is the same every time, and the planner of reacher-traj is slow (ours: kept in this process only).
+#: draw is the same every time, and the planner of reacher-traj is slow (ours: kept in this process only; the
+#: planner's plans are also kept in a sweep's fit cache, :func:`goalmap.fit_cache.arrays`).
 _DEMOS: dict = {}
 _DEMOS_KEPT = 16
 
