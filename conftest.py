@@ -10,7 +10,8 @@ the book's cache of executed chapters (``book/_ext/executed.py``), so the book
 built next renders what the tests ran rather than running it again.
 """
 
-import importlib.util
+import importlib
+import sys
 from pathlib import Path
 
 import pytest
@@ -43,11 +44,11 @@ def pytest_runtest_makereport(item, call):
 
 
 def _book_cache():
-    spec = importlib.util.spec_from_file_location("_goalmap_book_executed",
-                                                  Path(__file__).parent / "book" / "_ext" / "executed.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    """``book/_ext/executed.py``, imported by name as Sphinx and its tests import it."""
+    folder = str(Path(__file__).parent / "book" / "_ext")
+    if folder not in sys.path:
+        sys.path.insert(0, folder)
+    return importlib.import_module("executed")
 
 
 def pytest_sessionfinish(session):
