@@ -91,6 +91,10 @@ class GEPConfig:
     by ``K`` points of the trajectory equally spaced in time (``focus_goals`` are
     :func:`goalmap.goal_spaces.point_features` of the demonstrations, ``(m, 2K)``): the controller
     perturbed is the stored one whose trajectory is most like a demonstration's, whatever its goal."""
+    focus_noise: float | None = None
+    """``sigma`` of the parameter-space noise of the focused candidates (ours): ``None``, :attr:`noise`
+    like the others; smaller, a finer local search around the controllers most like the
+    demonstrations."""
 
     def __post_init__(self):
         _check_int(self.n_bootstrap, "n_bootstrap", 1)
@@ -106,6 +110,8 @@ class GEPConfig:
         if not 0.0 <= check_number(self.focus_fraction, "focus_fraction") <= 1.0:
             raise ValueError(f"focus_fraction must lie in [0, 1], got {self.focus_fraction}")
         _check_int(self.focus_points, "focus_points", 0)
+        if self.focus_noise is not None and check_number(self.focus_noise, "focus_noise") < 0:
+            raise ValueError(f"focus_noise must be >= 0 or None, got {self.focus_noise}")
 
     @classmethod
     def for_task(cls, task, **fields) -> "GEPConfig":
@@ -122,11 +128,13 @@ class GEPConfig:
         return point_features(demos.trajectories(), self.focus_points) if self.focus_points else task.goals(demos)
 
     def to_dict(self) -> dict:
-        """The settings as a JSON-ready dict, as a run records them: ``focus_points`` only when used
-        (it came later; runs without it keep the ids they had)."""
+        """The settings as a JSON-ready dict, as a run records them: ``focus_points`` and ``focus_noise``
+        only when used (they came later; runs without them keep the ids they had)."""
         out = asdict(self)
         if not out["focus_points"]:
             del out["focus_points"]
+        if out["focus_noise"] is None:
+            del out["focus_noise"]
         return out
 
 
@@ -198,7 +206,12 @@ def _run(task, budget_steps, config: GEPConfig, seed, method: str, progress: boo
             pick = idx[:, 0] if idx.shape[1] == 1 else idx[np.arange(B), rng.integers(idx.shape[1], size=B)]
             if shape_targets is not None:  # the focus targets are shapes: the most alike trajectory
                 pick[:n_focus] = _nearest_rows(np.concatenate(shapes), shape_targets)
-            candidates = buffer.params[pick] + rng.normal(0.0, config.noise, size=(B, P))  # line 9: + N(0, sigma^2 I)
+            if n_focus and config.focus_noise is not None:  # the focused candidates' own sigma
+                sigma = np.full((B, 1), config.noise)
+                sigma[:n_focus] = config.focus_noise
+                candidates = buffer.params[pick] + sigma * rng.standard_normal((B, P))
+            else:
+                candidates = buffer.params[pick] + rng.normal(0.0, config.noise, size=(B, P))  # line 9: + N(0, sigma^2 I)
             if config.clip:
                 np.clip(candidates, config.param_low, config.param_high, out=candidates)
             if not run_round(candidates):  # lines 10-11

@@ -114,6 +114,34 @@ def test_focus_by_shape_brings_the_buffer_nearer_the_demonstrations():
         GEPConfig(focus_points=-1)
 
 
+def test_focus_noise_sets_the_focused_candidates_sigma_only():
+    from goalmap.goal_spaces import point_features
+
+    task = goalmap.make_task("reacher-traj")
+    demos = task.demonstrate(2, seed=0)
+    shapes = point_features(demos.trajectories(), 8)
+    base = GEPConfig(focus_fraction=0.5, focus_points=8)
+
+    def run(**fields):
+        return explore(task, 3_000, seed=0, config=replace(base, **fields), focus_goals=shapes)
+
+    default = run()
+    assert np.array_equal(run(focus_noise=base.noise).params, default.params)  # the same sigma: draw for draw
+    frozen = run(focus_noise=0.0)  # a focused candidate is then a copy of the controller it perturbs
+    boot, B = base.n_bootstrap, base.batch_size
+    n_focus = int(round(base.focus_fraction * B))
+    for start in range(boot, len(frozen.params), B):
+        before, batch = frozen.params[:start], frozen.params[start: start + B]
+        copied = [(before == row).all(axis=1).any() for row in batch]
+        assert all(copied[:n_focus]) and not any(copied[n_focus:])  # only the focused rows are copies
+    assert "focus_noise" not in base.to_dict()  # runs without it keep their ids
+    assert replace(base, focus_noise=0.03).to_dict()["focus_noise"] == 0.03
+    with pytest.raises(ValueError, match="focus_noise"):
+        GEPConfig(focus_noise=-0.1)
+    with pytest.raises(TypeError, match="focus_noise"):
+        GEPConfig(focus_noise="small")
+
+
 @pytest.mark.parametrize("method", ["ours-latent-focus"])
 def test_a_trajectory_goals_run_records_the_oracle_below_the_follower(method):
     from goalmap.experiments import execute, plan_runs

@@ -15,7 +15,10 @@ records the oracle at every budget:
   demonstrations' goals (concurrent training, paper section 3.1);
 - ``ours-latent-shapefocus`` (added after the first runs, judged by the same rule): ``ours-latent``
   on a buffer whose GEP perturbed, for half of its candidates, the stored controller whose trajectory
-  is most like a demonstration (8 points equally spaced in time; ``GEPConfig.focus_points``).
+  is most like a demonstration (8 points equally spaced in time; ``GEPConfig.focus_points``);
+- ``ours-latent-finefocus`` (added after the default was picked, judged by the same rule): the same
+  with a finer local search, ``sigma = 0.03`` for the focused candidates (``GEPConfig.focus_noise``;
+  the others keep 0.1).
 
 The rule that picks the new default, written before the runs: the lowest
 mean score over both trajectory tasks at 100k steps, averaged over the
@@ -46,6 +49,8 @@ VARIANTS = {
     "ours-latent-focus": ({"goal_space": "latent", "search": "enumerate"}, {"focus_fraction": 0.2}),
     "ours-latent-shapefocus": ({"goal_space": "latent", "search": "enumerate"},
                                {"focus_fraction": 0.5, "focus_points": 8}),
+    "ours-latent-finefocus": ({"goal_space": "latent", "search": "enumerate"},
+                              {"focus_fraction": 0.5, "focus_points": 8, "focus_noise": 0.03}),
 }
 
 
@@ -195,7 +200,7 @@ def budget_cells(row: dict, budgets) -> list[str]:
 
 #: Tie-breaking of :func:`pick_default`: cheaper first (no focus before focus, enumeration before CEM).
 CHEAPER_FIRST = ("ours-latent", "ours-points", "ours", "ours-latent-cem", "ours-latent-focus",
-                 "ours-latent-shapefocus")
+                 "ours-latent-shapefocus", "ours-latent-finefocus")
 TIE = 0.005
 """Variants whose mean score is within this of the best are tied."""
 

@@ -271,7 +271,7 @@ def draw_oracle(ax, records):
     for r in records:
         if r["method"] in VARIANTS:
             groups.setdefault(json.dumps(VARIANTS[r["method"]][1], sort_keys=True), []).append(r)
-    styles = iter([dict(color="0.5", ls=":"), dict(color="0.35", ls="--")])
+    styles = iter([dict(color="0.5", ls=":"), dict(color="0.35", ls="--"), dict(color="0.65", ls=(0, (5, 1, 1, 1)))])
     for key, mine in sorted(groups.items(), key=lambda kv: (kv[0] != "{}", kv[0])):
         if key == "{}":
             style, label = dict(color="k", ls="-."), "oracle"

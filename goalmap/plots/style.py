@@ -19,6 +19,7 @@ VARIANT_COLORS = {"ours-sigma0.01": "#9ecae1", "ours-sigma0.1": "#1f77b4", "ours
                   # the goal spaces of experiment T1 (goalmap.experiments.trajectory_goals)
                   "ours-latent": "#17becf", "ours-latent-cem": "#9467bd", "ours-points": "#8c564b",
                   "ours-latent-focus": "#e377c2", "ours-latent-shapefocus": "#7b4173",
+                  "ours-latent-finefocus": "#d6616b",
                   # the cheaper fits of experiment C1 (goalmap.experiments.cheap_follower)
                   "ours-warm": "#bcbd22", "ours-warm-short": "#ff9896", "ours-default": "#08306b",
                   "ours-default-warm-short": "#c5b0d5", "ours-default-short": "#98df8a",
@@ -33,6 +34,7 @@ METHOD_LABELS = {"ours": "ours", "ppo": "PPO", "bc": "BC", "random": "random",
                  "ours-latent": "ours, latent h", "ours-latent-cem": "ours, latent h, CEM",
                  "ours-points": "ours, 8 points", "ours-latent-focus": "ours, latent h, focused GEP",
                  "ours-latent-shapefocus": "ours, latent h, GEP focused by shape",
+                 "ours-latent-finefocus": "ours, latent h, GEP focused by shape, finer",
                  "ours-warm": "ours, warm starts", "ours-warm-short": "ours, warm starts, shorter fits",
                  "ours-default": "ours, defaults now (E1's)",
                  "ours-default-warm-short": "ours, defaults now, warm starts, shorter fits",
