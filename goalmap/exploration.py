@@ -73,8 +73,7 @@ class GEPConfig:
     noise: float = 0.1
     """Standard deviation ``sigma`` of the Gaussian parameter-space noise (ours: 0.1; the ablation compares 0.01 and 0.5)."""
     k: int = 1
-    """Nearest buffer goals considered per sampled goal (paper: k-nearest neighbour; ours: ``k = 1``);
-    with ``k > 1`` one of the ``k`` is drawn uniformly."""
+    """Nearest buffer goals per sampled goal, one drawn uniformly (paper: k-nearest neighbour; ours: ``k = 1``)."""
     param_low: float = -1.0
     """Lower bound of the uniform bootstrap distribution (paper: ``U[-1, 1]``)."""
     param_high: float = 1.0
@@ -87,14 +86,11 @@ class GEPConfig:
     of uniformly from the goal bounds, steering exploration towards what the instructions need. 0:
     the uniform GEP of the paper's section 3.3.1."""
     focus_points: int = 0
-    """How a focus target is matched (ours): 0, by the task's goal (``focus_goals`` are goals); ``K > 0``,
-    by ``K`` points of the trajectory equally spaced in time (``focus_goals`` are
-    :func:`goalmap.goal_spaces.point_features` of the demonstrations, ``(m, 2K)``): the controller
-    perturbed is the stored one whose trajectory is most like a demonstration's, whatever its goal."""
+    """How a focus target is matched (ours): 0, by the task's goal (``focus_goals`` are goals); ``K > 0``, by
+    ``K`` points equally spaced in time (:func:`goalmap.goal_spaces.point_features` of the demonstrations,
+    ``(m, 2K)``): the controller perturbed is the stored one whose trajectory is most like a demonstration's."""
     focus_noise: float | None = None
-    """``sigma`` of the parameter-space noise of the focused candidates (ours): ``None``, :attr:`noise`
-    like the others; smaller, a finer local search around the controllers most like the
-    demonstrations."""
+    """``sigma`` of the focused candidates' noise (ours; smaller: a finer local search); ``None``: :attr:`noise`."""
 
     def __post_init__(self):
         _check_int(self.n_bootstrap, "n_bootstrap", 1)
@@ -206,12 +202,11 @@ def _run(task, budget_steps, config: GEPConfig, seed, method: str, progress: boo
             pick = idx[:, 0] if idx.shape[1] == 1 else idx[np.arange(B), rng.integers(idx.shape[1], size=B)]
             if shape_targets is not None:  # the focus targets are shapes: the most alike trajectory
                 pick[:n_focus] = _nearest_rows(np.concatenate(shapes), shape_targets)
-            if n_focus and config.focus_noise is not None:  # the focused candidates' own sigma
+            sigma = config.noise
+            if n_focus and config.focus_noise is not None:  # the focused candidates' own sigma (ours)
                 sigma = np.full((B, 1), config.noise)
                 sigma[:n_focus] = config.focus_noise
-                candidates = buffer.params[pick] + sigma * rng.standard_normal((B, P))
-            else:
-                candidates = buffer.params[pick] + rng.normal(0.0, config.noise, size=(B, P))  # line 9: + N(0, sigma^2 I)
+            candidates = buffer.params[pick] + sigma * rng.standard_normal((B, P))  # line 9: + N(0, sigma^2 I)
             if config.clip:
                 np.clip(candidates, config.param_low, config.param_high, out=candidates)
             if not run_round(candidates):  # lines 10-11
