@@ -24,8 +24,9 @@ so changed code never reads an old entry. A key holds the *data itself*
 (its sha256), never a budget or a name: a fit on a smaller budget can only
 be found again by the same bytes, so nothing of a larger budget can leak
 into it. Entries are written atomically (JSON last, holding the sha256 of
-its weights file); an entry that does not read back whole is a miss, and is
-written again.
+its weights file), each under a lock of its own (workers that need the same
+entry at once compute it once); an entry that does not read back whole is a
+miss, and is written again.
 
 The cache is off unless a sweep turns it on with :func:`using`; the runner
 does so with a folder inside its results folder (``<results>/.fit-cache``,
@@ -96,6 +97,29 @@ def _settings(config) -> dict:
     return asdict(config) if is_dataclass(config) else dict(config or {})
 
 
+def _entry(path: Path, read, compute, write, errors=(OSError, ValueError, KeyError)):
+    """``read()`` if the entry at ``path`` reads back, else ``compute()``, stored by ``write(value)``.
+
+    Under a lock per entry: a worker that needs an entry another is computing waits for it, then reads it,
+    so a sweep's workers that need the same fit at once do it once."""
+    from filelock import FileLock
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with FileLock(f"{path}.lock"):
+        if path.is_file():
+            try:
+                value = read()
+                STATS["hits"] += 1
+                return value
+            except errors as exc:
+                warnings.warn(f"fit cache: entry {path.name} does not read back ({exc}); computing again",
+                              stacklevel=3)
+        STATS["misses"] += 1
+        value = compute()
+        write(value)
+        return value
+
+
 def encoder_fit(cls, trajectories, bounds, *, config, seed: int, fit):
     """``fit()`` (the fit of encoder class ``cls``), or the cached encoder of the same inputs."""
     if _ACTIVE is None:
@@ -103,30 +127,26 @@ def encoder_fit(cls, trajectories, bounds, *, config, seed: int, fit):
     low, high = (np.asarray(b, dtype=np.float64) for b in bounds)
     key = _key("encoder", {"encoder": cls.name, "config": _settings(config), "seed": int(seed),
                            "data": digest(trajectories.obs, trajectories.lengths, low, high)})
-    folder = _folder("encoders")
-    meta, weights = folder / f"{key}.json", folder / f"{key}.pt"
-    if meta.is_file():
-        try:
-            header = json.loads(meta.read_text())
-            state_dict = None
-            if header["weights"] is not None:
-                if sha256_file(weights) != header["weights"]:
-                    raise ValueError("weights do not match their sha256")
-                state_dict = torch_load_state(weights)
-            encoder = cls.from_state(header["state"], state_dict)
-            STATS["hits"] += 1
-            return encoder
-        except (OSError, ValueError, KeyError, TypeError, RuntimeError) as exc:
-            warnings.warn(f"fit cache: entry {meta.name} does not read back ({exc}); fitting again", stacklevel=2)
-    STATS["misses"] += 1
-    encoder = fit()
-    folder.mkdir(parents=True, exist_ok=True)
-    w = encoder.weights()
-    if w is not None:
-        torch_save_atomic(w, weights)
-    write_json_atomic(meta, {"state": encoder.state(), "weights": None if w is None else sha256_file(weights)},
-                      allow_nan=False)
-    return encoder
+    meta = _folder("encoders") / f"{key}.json"
+    weights = meta.with_suffix(".pt")
+
+    def read():
+        header = json.loads(meta.read_text())
+        state_dict = None
+        if header["weights"] is not None:
+            if sha256_file(weights) != header["weights"]:
+                raise ValueError("weights do not match their sha256")
+            state_dict = torch_load_state(weights)
+        return cls.from_state(header["state"], state_dict)
+
+    def write(encoder):  # the weights first, then the JSON that holds their sha256
+        w = encoder.weights()
+        if w is not None:
+            torch_save_atomic(w, weights)
+        write_json_atomic(meta, {"state": encoder.state(), "weights": None if w is None else sha256_file(weights)},
+                          allow_nan=False)
+
+    return _entry(meta, read, fit, write, errors=(OSError, ValueError, KeyError, TypeError, RuntimeError))
 
 
 def point(fields: dict, compute):
@@ -134,42 +154,23 @@ def point(fields: dict, compute):
     if _ACTIVE is None:
         return compute()
     path = _folder("points") / f"{_key('point', fields)}.json"
-    if path.is_file():
-        try:
-            value = json.loads(path.read_text())
-            STATS["hits"] += 1
-            return value
-        except (OSError, ValueError) as exc:
-            warnings.warn(f"fit cache: entry {path.name} does not read back ({exc}); computing again", stacklevel=2)
-    STATS["misses"] += 1
-    value = compute()
-    write_json_atomic(path, value, allow_nan=False)
-    return value
+    return _entry(path, lambda: json.loads(path.read_text()), compute,
+                  lambda value: write_json_atomic(path, value, allow_nan=False))
 
 
 def arrays(kind: str, fields: dict, compute):
-    """``compute()`` (a tuple of arrays), or the cached arrays of the same ``kind`` and ``fields``.
-
-    Under a lock per entry: a worker that needs an entry another is computing waits for it, then reads it."""
+    """``compute()`` (a tuple of arrays), or the cached arrays of the same ``kind`` and ``fields``."""
     if _ACTIVE is None:
         return compute()
-    from filelock import FileLock
-
     path = _folder(kind) / f"{_key(kind, fields)}.npz"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with FileLock(f"{path}.lock"):  # a sweep's workers that need the same entry at once compute it once
-        if path.is_file():
-            try:
-                with np.load(path, allow_pickle=False) as f:
-                    value = tuple(f[f"a{i}"] for i in range(len(f.files)))
-                STATS["hits"] += 1
-                return value
-            except (OSError, ValueError, KeyError) as exc:
-                warnings.warn(f"fit cache: entry {path.name} does not read back ({exc}); computing again",
-                              stacklevel=2)
-        STATS["misses"] += 1
-        value = tuple(np.asarray(a) for a in compute())
+
+    def read():
+        with np.load(path, allow_pickle=False) as f:
+            return tuple(f[f"a{i}"] for i in range(len(f.files)))
+
+    def write(value):
         buf = io.BytesIO()
         np.savez(buf, **{f"a{i}": a for i, a in enumerate(value)})
         write_bytes_atomic(path, buf.getvalue())
-    return value
+
+    return _entry(path, read, lambda: tuple(np.asarray(a) for a in compute()), write)
