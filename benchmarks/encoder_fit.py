@@ -26,8 +26,8 @@ import torch
 from torch.nn.utils.rnn import pack_padded_sequence
 
 import goalmap
-from goalmap.encoders import AutoencoderConfig, Seq2SeqAutoencoder, TrajectoryEncoder
-from goalmap.exploration import explore
+from goalmap.method.autoencoder import AutoencoderConfig, Seq2SeqAutoencoder, TrajectoryEncoder
+from goalmap.method.exploration import explore
 
 
 def packed_encode(self, x, lengths):

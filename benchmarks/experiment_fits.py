@@ -1,6 +1,6 @@
 """The cheaper fits an experiment kept, against the profile's full fits (the baseline), in one process.
 
-For each (experiment, task) of :data:`goalmap.experiments.fits.KEPT_FITS`
+For each (experiment, task) of :data:`goalmap.experiments.catalog.fits.KEPT_FITS`
 (D1 on masspoint-traj today), runs one seed of the experiment's run with
 its kept fits and with the full fits, alternately (so that a busy spell
 hits both alike), on one torch thread and without the fit cache, and prints
@@ -18,8 +18,9 @@ import time
 
 import torch
 
-from goalmap.experiments import fits, get_experiment
-from goalmap.tables import text_table
+from goalmap.core.tables import text_table
+from goalmap.experiments import get_experiment
+from goalmap.experiments.catalog import fits
 
 
 def _run(experiment, task, seed, kept: bool):

@@ -10,7 +10,7 @@ Baseline, run in the same process: the same searches done plainly, scoring
 goals through the torch module of ``Dist_phi``
 (``DistanceFunction.torch_forward``, no split first layer, no index), every
 code searched (no sharing of equal codes), and every buffer goal scored by
-:func:`goalmap.gsp.enumerate_policies`. An enumeration baseline that would take
+:func:`goalmap.method.gsp.enumerate_policies`. An enumeration baseline that would take
 longer than ``--skip-baseline-above`` seconds is estimated from its one-code
 time (linear in the codes) and marked ``~``. Printed: median wall time of ``--repeats``
 runs and the speed-up over the baseline. Targets: under 10 ms for one
@@ -27,12 +27,12 @@ import time
 import numpy as np
 
 import goalmap
-from goalmap import gsp
-from goalmap.cem import cem
-from goalmap.distance import DistanceConfig
-from goalmap.encoders import AutoencoderConfig
-from goalmap.exploration import GEPConfig, explore
-from goalmap.follower import FollowerConfig, InstructionFollower
+from goalmap.method import gsp
+from goalmap.method.autoencoder import AutoencoderConfig
+from goalmap.method.cem import cem
+from goalmap.method.distance import DistanceConfig
+from goalmap.method.exploration import GEPConfig, explore
+from goalmap.method.follower import FollowerConfig, InstructionFollower
 
 
 def big_follower(name: str, entries: int, seed: int = 0) -> InstructionFollower:

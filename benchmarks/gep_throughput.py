@@ -5,7 +5,7 @@ Two measurements, printed as ratios against a baseline run in the same process:
 1. **Nearest-goal search** on a 100k-entry buffer (2-D and 4-D goals), one
    GEP round of ``batch_size`` queries: a KD-tree rebuilt every round, a
    KD-tree query alone, NumPy brute force, ``torch.cdist`` brute force, and
-   :meth:`goalmap.buffer.Buffer.nearest` (KD-trees over blocks of sizes in
+   :meth:`goalmap.method.buffer.Buffer.nearest` (KD-trees over blocks of sizes in
    powers of two plus an exact scan of the newest entries), on a full buffer
    and amortised over a buffer that grows from half to full, tree rebuilds
    and ``add`` included.
@@ -31,8 +31,8 @@ import torch  # noqa: E402
 from scipy.spatial import cKDTree  # noqa: E402
 
 import goalmap  # noqa: E402
-from goalmap.buffer import Buffer  # noqa: E402
-from goalmap.exploration import GEPConfig, explore  # noqa: E402
+from goalmap.method.buffer import Buffer  # noqa: E402
+from goalmap.method.exploration import GEPConfig, explore  # noqa: E402
 
 
 def best_of(fn, repeats: int) -> float:

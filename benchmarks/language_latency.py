@@ -27,10 +27,10 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from follow_latency import timed  # noqa: E402  (the same median of repeated calls; benchmarks/ is on the path)
 
-from goalmap.distance import DistanceConfig  # noqa: E402
-from goalmap.experiments.language import english_task  # noqa: E402
-from goalmap.exploration import explore  # noqa: E402
-from goalmap.follower import FollowerConfig, InstructionFollower  # noqa: E402
+from goalmap.experiments.catalog.language import english_task  # noqa: E402
+from goalmap.method.distance import DistanceConfig  # noqa: E402
+from goalmap.method.exploration import explore  # noqa: E402
+from goalmap.method.follower import FollowerConfig, InstructionFollower  # noqa: E402
 from goalmap.tasks import make_task  # noqa: E402
 
 SENTENCE = "go to the top left target"

@@ -1,7 +1,7 @@
 """The instruction projection's effect: ours on English sentences, raw embeddings against projected ones.
 
 For each task, seed and GEP budget: Experiment 1's buffer and demonstrations
-(the same exploration, :func:`goalmap.exploration.explore`, and
+(the same exploration, :func:`goalmap.method.exploration.explore`, and
 ``task.demonstrate(n, seed)``), ``Dist_phi`` fitted with one-hot codes (the
 reference), then on the demonstrations labelled with every training sentence
 (``sentences_per_demo`` each) under each projection of
@@ -26,12 +26,12 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 
+from goalmap.core.tables import text_table  # noqa: E402
 from goalmap.experiments import get_experiment  # noqa: E402
-from goalmap.experiments.definitions import follower  # noqa: E402
-from goalmap.experiments.language import english_task, evaluate_splits  # noqa: E402
-from goalmap.exploration import explore  # noqa: E402
+from goalmap.experiments.catalog.definitions import follower  # noqa: E402
+from goalmap.experiments.catalog.language import english_task, evaluate_splits  # noqa: E402
 from goalmap.language import PROJECTIONS  # noqa: E402
-from goalmap.tables import text_table  # noqa: E402
+from goalmap.method.exploration import explore  # noqa: E402
 from goalmap.tasks import make_task  # noqa: E402
 
 

@@ -1,7 +1,7 @@
 """PPO's speed-ups, against one Gymnasium environment at a time and Stable-Baselines3's policy (the baseline).
 
 For each task, trains PPO with the settings experiments E1 to E3 use
-(:func:`goalmap.experiments.definitions.ppo_settings`) for ``--steps`` steps,
+(:func:`goalmap.experiments.catalog.definitions.ppo_settings`) for ``--steps`` steps,
 in turn in three ways, in this process and with one torch thread:
 
 - inside :func:`goalmap.baselines.ppo.reference_stepping` (``DummyVecEnv`` of
@@ -32,8 +32,8 @@ import torch
 import goalmap
 from goalmap.baselines import ppo
 from goalmap.baselines.lean import sb3_policy
-from goalmap.experiments.definitions import ppo_settings
-from goalmap.tables import text_table
+from goalmap.core.tables import text_table
+from goalmap.experiments.catalog.definitions import ppo_settings
 
 MODES = ("baseline", "stepped as one", "stepped as one, lean policy")
 

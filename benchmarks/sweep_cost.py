@@ -3,7 +3,7 @@
 Runs one seed of every (experiment, task, method) asked for, in this
 process and one after the other (one torch thread, as a sweep's worker
 does), and prints a table: the run's wall time and the share of it spent in
-each phase of :mod:`goalmap.timing` (exploration, rollouts, demonstrations,
+each phase of :mod:`goalmap.core.timing` (exploration, rollouts, demonstrations,
 the encoder's fit and encoding, ``Dist_phi``'s fit, the goal search,
 evaluation, the oracle, PPO training, BC's fit, and the rest). Phases are
 exclusive: rollouts inside exploration count as rollouts, not as
@@ -33,11 +33,12 @@ import argparse
 import time
 from collections import defaultdict
 
-from goalmap import timing
-from goalmap.experiments import cheap_follower, cheap_ppo, execute, experiment_names, get_experiment, plan_runs
-from goalmap.experiments.cheap_follower import reference_of
+from goalmap.core import timing
+from goalmap.core.tables import text_table
+from goalmap.experiments import execute, experiment_names, get_experiment, plan_runs
+from goalmap.experiments.catalog import cheap_follower, cheap_ppo
+from goalmap.experiments.catalog.cheap_follower import reference_of
 from goalmap.experiments.cost import format_seconds, measured_costs
-from goalmap.tables import text_table
 
 #: The experiments whose variants are timed against their reference (``run_reference``).
 REFERENCES = {"cheap-follower": cheap_follower.run_reference, "cheap-ppo": cheap_ppo.run_reference}

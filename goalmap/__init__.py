@@ -7,24 +7,22 @@ pairs filled by a Goal Exploration Process).
 
 Extension points, each a record or a class registered in one place:
 environments (:func:`goalmap.envs.register_environment`), trajectory
-encoders (:func:`goalmap.encoders.register_encoder`) and experiments
+encoders (:func:`goalmap.method.encoders.register_encoder`) and experiments
 (:func:`goalmap.experiments.register_experiment`).
 """
 
-from goalmap import (
-    envs,  # noqa: F401  (registers the environments and their Gymnasium ids)
-    keypoints,  # noqa: F401  (registers the "key-points" encoder)
-)
-from goalmap.buffer import Buffer
-from goalmap.encoders import register_encoder
+from goalmap import envs  # noqa: F401  (registers the environments and their Gymnasium ids)
+from goalmap.core.policies import MLPPolicy
+from goalmap.core.trajectories import Demos, Trajectories
+from goalmap.core.version import __version__
 from goalmap.envs import Environment, register_environment
-from goalmap.exploration import GEPConfig, explore, random_search
-from goalmap.follower import FollowerConfig, InstructionFollower
-from goalmap.policies import MLPPolicy
-from goalmap.profiles import Profile, get_profile
+from goalmap.method import autoencoder, keypoints  # noqa: F401  (register the "gru-autoencoder" and "key-points" encoders)
+from goalmap.method.buffer import Buffer
+from goalmap.method.encoders import register_encoder
+from goalmap.method.exploration import GEPConfig, explore, random_search
+from goalmap.method.follower import FollowerConfig, InstructionFollower
 from goalmap.tasks import Task, make_task
-from goalmap.trajectories import Demos, Trajectories
-from goalmap.version import __version__
+from goalmap.tasks.profiles import Profile, get_profile
 
 __all__ = [
     "Buffer", "Demos", "Environment", "FollowerConfig", "GEPConfig", "InstructionFollower", "MLPPolicy", "Profile",

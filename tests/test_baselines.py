@@ -357,7 +357,7 @@ def test_ppo_learns_masspoint_goal(tasks):
     Random actions score about 1.1; the untrained policy drives straight ahead (about 0.49), which
     already beats them, so the test asks for a quarter of the first and half of the second.
     """
-    from goalmap.experiments.definitions import ppo_settings
+    from goalmap.experiments.catalog.definitions import ppo_settings
 
     task = tasks["masspoint-goal"]
     config = ppo_settings(task, "full")

@@ -5,7 +5,8 @@ import re
 
 import pytest
 
-from goalmap.experiments import PROJECT_ROOT, report
+from goalmap.experiments import PROJECT_ROOT
+from goalmap.report import report
 
 #: (page, the sections whose prose cites results; None: the whole page).
 PAGES = [("book/reproduction.md", None)] + [

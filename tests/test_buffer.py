@@ -10,8 +10,8 @@ import pytest
 import torch
 
 from goalmap import Trajectories
-from goalmap.buffer import FORMAT_VERSION, TREE_BLOCK, Buffer, tree_blocks
-from goalmap.gsp import enumerate_policies, nearest_policies
+from goalmap.method.buffer import FORMAT_VERSION, TREE_BLOCK, Buffer, tree_blocks
+from goalmap.method.gsp import enumerate_policies, nearest_policies
 
 
 def make_buffer(n, goal_dim=2, seed=0, T=5, dup=True, P=3):

@@ -5,7 +5,7 @@ import time
 import numpy as np
 import pytest
 
-from goalmap.cem import CEMConfig, cem
+from goalmap.method.cem import CEMConfig, cem
 
 
 def sphere(centres):

@@ -5,7 +5,8 @@ import json
 
 import pytest
 
-from goalmap import cli, timing
+from goalmap import cli
+from goalmap.core import timing
 from goalmap.experiments import experiment_names, plan_runs, read_result
 from goalmap.experiments.cost import estimate, format_seconds, measured_costs, schedule
 
@@ -122,7 +123,7 @@ def test_experiment_all_runs_every_experiment_in_one_sweep(tmp_path):
 
 
 def test_c1_is_compared_with_e1s_interval_at_every_budget():
-    from goalmap.experiments.cheap_follower import compare_with_e1, comparison_markdown, with_e1
+    from goalmap.experiments.catalog.cheap_follower import compare_with_e1, comparison_markdown, with_e1
 
     def rec(exp, method, seed, scores, wall):
         return {"experiment": exp, "task": "masspoint-goal", "method": method, "seed": seed, "wall_time_s": wall,
@@ -150,9 +151,9 @@ def test_c1_is_compared_with_e1s_interval_at_every_budget():
 def test_c2_runs_ppo_with_several_envs_and_the_same_steps_per_update():
     from goalmap.baselines.ppo import PPOConfig
     from goalmap.experiments import execute
-    from goalmap.experiments.cheap_follower import reference_of
-    from goalmap.experiments.cheap_ppo import ppo_config
-    from goalmap.experiments.ppo_tuning import tuned_config
+    from goalmap.experiments.catalog.cheap_follower import reference_of
+    from goalmap.experiments.catalog.cheap_ppo import ppo_config
+    from goalmap.experiments.catalog.ppo_tuning import tuned_config
     from goalmap.tasks import make_task
 
     for name in ("masspoint-goal", "reacher-traj"):
@@ -173,8 +174,8 @@ def test_c2_runs_ppo_with_several_envs_and_the_same_steps_per_update():
 
 
 def test_c1s_default_variants_vary_e1s_ours_in_their_fits_only():
-    from goalmap.experiments.cheap_follower import variant_settings
-    from goalmap.experiments.definitions import method_settings
+    from goalmap.experiments.catalog.cheap_follower import variant_settings
+    from goalmap.experiments.catalog.definitions import method_settings
 
     for task in ("masspoint-goal", "reacher-traj"):
         e1 = method_settings(task, "ours", "full")
@@ -194,9 +195,9 @@ def test_c1s_default_variants_vary_e1s_ours_in_their_fits_only():
 
 def test_the_picks_of_c1_and_c2_are_their_rule_on_the_committed_runs():
     from goalmap.experiments import PROJECT_ROOT
-    from goalmap.experiments.cheap_follower import compare_with_e1, pick_variants, reference_runs
-    from goalmap.experiments.cheap_ppo import PICKS as PPO_PICKS
-    from goalmap.experiments.fits import PICKS
+    from goalmap.experiments.catalog.cheap_follower import compare_with_e1, pick_variants, reference_runs
+    from goalmap.experiments.catalog.cheap_ppo import PICKS as PPO_PICKS
+    from goalmap.experiments.catalog.fits import PICKS
     from goalmap.experiments.results import load_results
 
     results = PROJECT_ROOT / "results"
@@ -214,8 +215,8 @@ def goalmap_tasks():
 
 
 def test_grid_fits_follow_c1s_pick_on_the_full_profile_only(monkeypatch):
-    from goalmap.experiments import fits
-    from goalmap.experiments.definitions import grid_settings, method_settings
+    from goalmap.experiments.catalog import fits
+    from goalmap.experiments.catalog.definitions import grid_settings, method_settings
 
     monkeypatch.setattr(fits, "PICKS", {"masspoint-goal": "ours-default-warm-short"})
     config, warm = fits.grid_fits("masspoint-goal", "full")
@@ -230,7 +231,8 @@ def test_grid_fits_follow_c1s_pick_on_the_full_profile_only(monkeypatch):
 
 def test_a_variants_reference_run_is_the_run_of_the_settings_it_starts_from():
     """On the quick profile (no picks there), C1's and C2's references are E1's own runs."""
-    from goalmap.experiments import cheap_follower, cheap_ppo, execute
+    from goalmap.experiments import execute
+    from goalmap.experiments.catalog import cheap_follower, cheap_ppo
 
     (ours,) = plan_runs("data-efficiency", "quick", tasks=["masspoint-goal"], methods=["ours"], seeds=[0])
     assert cheap_follower.run_reference("masspoint-goal", "ours-default-warm-short", 0, "quick") == execute(ours)
@@ -254,9 +256,9 @@ def test_compute_spent_sums_the_wall_times_per_experiment_and_method():
 
 
 def test_d1_fits_the_trajectory_tasks_more_cheaply_where_kept_and_on_the_full_profile_only(monkeypatch):
-    from goalmap.experiments import fits
-    from goalmap.experiments.definitions import NOISE_ABLATION, method_settings
-    from goalmap.experiments.demo_efficiency import DEMO_EFFICIENCY
+    from goalmap.experiments.catalog import fits
+    from goalmap.experiments.catalog.definitions import NOISE_ABLATION, method_settings
+    from goalmap.experiments.catalog.demo_efficiency import DEMO_EFFICIENCY
 
     monkeypatch.setattr(fits, "KEPT_FITS", {"demo-efficiency": ("reacher-traj",)})
     config = fits.experiment_fits("demo-efficiency", "reacher-traj", "full")
@@ -276,7 +278,8 @@ def test_d1_fits_the_trajectory_tasks_more_cheaply_where_kept_and_on_the_full_pr
 
 
 def test_the_kept_fits_of_d1_are_its_rule_on_the_committed_runs():
-    from goalmap.experiments import PROJECT_ROOT, fits
+    from goalmap.experiments import PROJECT_ROOT
+    from goalmap.experiments.catalog import fits
     from goalmap.experiments.results import load_results
 
     for experiment, tried in fits.CANDIDATE_FITS.items():
@@ -294,7 +297,7 @@ def _fits_record(task, method, seed, scores, follower, wall=10.0):
 
 
 def test_compare_fits_judges_the_shorter_fits_against_the_full_fits_point_by_point():
-    from goalmap.experiments import fits
+    from goalmap.experiments.catalog import fits
     from goalmap.tasks import make_task
 
     task = make_task("masspoint-traj")

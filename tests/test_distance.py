@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 import torch
 
-from goalmap.cem import cem
-from goalmap.distance import DistanceConfig, DistanceFunction, _holdout_rule, fit_distance
-from goalmap.goal_index import GoalIndex
+from goalmap.method.cem import cem
+from goalmap.method.distance import DistanceConfig, DistanceFunction, _holdout_rule, fit_distance
+from goalmap.method.goal_index import GoalIndex
 
 BOUNDS = (np.full(2, -1.0), np.full(2, 1.0))
 FAST = DistanceConfig(batches_per_epoch=50, batch_size=256)

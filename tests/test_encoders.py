@@ -5,7 +5,8 @@ import pytest
 import torch
 
 import goalmap
-from goalmap.encoders import AutoencoderConfig, GoalEncoder, TrajectoryEncoder, torch_threads
+from goalmap.method.autoencoder import AutoencoderConfig, TrajectoryEncoder, torch_threads
+from goalmap.method.encoders import GoalEncoder
 from goalmap.tasks import Trajectories
 
 TINY = AutoencoderConfig(latent_dim=4, hidden=16, epochs=6, batch_size=32, patience=6)

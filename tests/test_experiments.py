@@ -151,8 +151,8 @@ def test_every_setting_of_a_run_is_in_its_run_id(method):
 def test_a_changed_default_makes_new_runs(monkeypatch):
     from dataclasses import replace
 
-    from goalmap import profiles
     from goalmap.baselines import ppo
+    from goalmap.tasks import profiles
 
     before = {r.method: r.run_id for r in plan_runs("data-efficiency", "full", tasks=["masspoint-traj"], seeds=[0])}
     full = profiles.PROFILES["full"]
@@ -169,7 +169,7 @@ def test_a_changed_default_makes_new_runs(monkeypatch):
 
 def test_ppo_tuning_settings_and_rule():
     from goalmap.baselines.ppo import PPOConfig
-    from goalmap.experiments.ppo_tuning import best_setting, ppo_config
+    from goalmap.experiments.catalog.ppo_tuning import best_setting, ppo_config
     from goalmap.tasks import make_task
 
     task = make_task("reacher-goal")
@@ -201,7 +201,7 @@ def test_ppo_tuning_settings_and_rule():
 def test_tuned_ppo_settings_are_the_committed_p1_pick():
     from pathlib import Path
 
-    from goalmap.experiments.ppo_tuning import TUNED, best_setting, ppo_config, tuned_config
+    from goalmap.experiments.catalog.ppo_tuning import TUNED, best_setting, ppo_config, tuned_config
     from goalmap.experiments.results import load_results
     from goalmap.tasks import make_task
 

@@ -5,8 +5,8 @@ import pytest
 
 import goalmap
 from goalmap import make_task
-from goalmap.buffer import Buffer
-from goalmap.exploration import (
+from goalmap.method.buffer import Buffer
+from goalmap.method.exploration import (
     GEPConfig,
     coverage,
     diversity,
@@ -195,7 +195,7 @@ def test_exploration_curve(masspoint):
 
 
 def test_budgets():
-    from goalmap.profiles import get_profile
+    from goalmap.tasks.profiles import get_profile
 
     quick, full = get_profile("quick"), get_profile("full")
     for b in (quick, full):

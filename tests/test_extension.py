@@ -17,8 +17,7 @@ from matplotlib.figure import Figure
 
 import goalmap
 from goalmap import plots
-from goalmap.distance import DistanceConfig
-from goalmap.encoders import unregister_encoder
+from goalmap.core.trajectories import pad_after_end
 from goalmap.envs import Budgets, DemoConfig, Environment, unregister_environment
 from goalmap.experiments import (
     Experiment,
@@ -28,7 +27,8 @@ from goalmap.experiments import (
     thresholds,
     unregister_experiment,
 )
-from goalmap.trajectories import pad_after_end
+from goalmap.method.distance import DistanceConfig
+from goalmap.method.encoders import unregister_encoder
 
 # -- a toy environment: a point that moves by its action, in a square, for 20 steps ------------
 

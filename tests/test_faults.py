@@ -20,12 +20,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import goalmap
-from goalmap.buffer import Buffer
-from goalmap.distance import DistanceConfig
+from goalmap.core.trajectories import Trajectories
 from goalmap.experiments.results import read_result
-from goalmap.exploration import explore
-from goalmap.follower import FollowerConfig, InstructionFollower
-from goalmap.trajectories import Trajectories
+from goalmap.method.buffer import Buffer
+from goalmap.method.distance import DistanceConfig
+from goalmap.method.exploration import explore
+from goalmap.method.follower import FollowerConfig, InstructionFollower
 
 FAST = FollowerConfig(distance=DistanceConfig(epochs=3, batches_per_epoch=10, batch_size=128))
 
@@ -84,7 +84,7 @@ def test_a_flipped_byte_in_any_saved_file_is_refused(tmp_path):
     from dataclasses import replace
 
     from goalmap.baselines import bc, ppo
-    from goalmap.encoders import AutoencoderConfig
+    from goalmap.method.autoencoder import AutoencoderConfig
 
     task = goalmap.make_task("reacher-traj")  # a follower with f_traj's weights too
     buffer = explore(task, 1_000, seed=0)
@@ -120,12 +120,12 @@ def test_a_save_that_fails_midway_leaves_the_old_save_whole(saved, tmp_path, mon
     task, follower, path = saved
     copy = _copy(path, tmp_path)
     before = {f.name: f.read_bytes() for f in copy.iterdir()}
-    import goalmap.follower as fmod
+    import goalmap.method.saved as fmod
 
     def boom(state, p):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(fmod, "_torch_save_atomic", boom)  # after buffer.npz is written
+    monkeypatch.setattr(fmod, "torch_save_atomic", boom)  # after buffer.npz is written
     with pytest.raises(OSError, match="No space"):
         follower.save(copy)
     assert {f.name: f.read_bytes() for f in copy.iterdir()} == before  # untouched

@@ -1,4 +1,4 @@
-"""The sweep's shared fits (goalmap.fit_cache): a hit is the fit, bit for bit, and never another budget's."""
+"""The sweep's shared fits (goalmap.core.fit_cache): a hit is the fit, bit for bit, and never another budget's."""
 
 import json
 import time
@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 
 import goalmap
-from goalmap import fit_cache
-from goalmap.experiments.definitions import _follower_curve, follower_config
-from goalmap.follower import InstructionFollower
+from goalmap.core import fit_cache
+from goalmap.experiments.catalog.curves import follower_curve
+from goalmap.experiments.catalog.fits import follower_config
+from goalmap.method.follower import InstructionFollower
 
 
 @pytest.fixture(scope="module")
@@ -58,13 +59,13 @@ def test_the_key_is_the_data_not_the_budget(setting):
 def test_a_curve_with_the_cache_is_the_curve_without(setting, tmp_path):
     task, buffer, demos = setting
     grid = (1_000, 3_000)
-    plain = _follower_curve(task, buffer, demos, grid, 0, "quick")
+    plain = follower_curve(task, buffer, demos, grid, 0, "quick")
     with fit_cache.using(tmp_path):
-        first = _follower_curve(task, buffer, demos, grid, 0, "quick")
+        first = follower_curve(task, buffer, demos, grid, 0, "quick")
         hits = fit_cache.STATS["hits"]
-        second = _follower_curve(task, buffer, demos, grid, 0, "quick")
+        second = follower_curve(task, buffer, demos, grid, 0, "quick")
         assert fit_cache.STATS["hits"] == hits + len(grid)  # every point found
-        other = _follower_curve(task, buffer, task.demonstrate(2, seed=1), grid, 0, "quick")
+        other = follower_curve(task, buffer, task.demonstrate(2, seed=1), grid, 0, "quick")
     assert plain == first == second
     assert other != plain  # other demonstrations: computed, not found
 

@@ -10,12 +10,12 @@ import pytest
 import torch
 
 import goalmap
-from goalmap.analysis import buffer_scores, embedding_distances
-from goalmap.buffer import Buffer
-from goalmap.distance import DistanceConfig
-from goalmap.encoders import AutoencoderConfig
-from goalmap.exploration import explore
-from goalmap.follower import FollowerConfig, InstructionFollower
+from goalmap.method.analysis import buffer_scores, embedding_distances
+from goalmap.method.autoencoder import AutoencoderConfig
+from goalmap.method.buffer import Buffer
+from goalmap.method.distance import DistanceConfig
+from goalmap.method.exploration import explore
+from goalmap.method.follower import FollowerConfig, InstructionFollower
 from goalmap.tasks import Demos
 
 #: A lighter Dist_phi training for the quick tests (the thresholds use the defaults).

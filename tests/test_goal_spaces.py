@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 import goalmap
-from goalmap.distance import DistanceConfig
-from goalmap.encoders import AutoencoderConfig
-from goalmap.exploration import GEPConfig, explore
-from goalmap.follower import FollowerConfig, InstructionFollower
-from goalmap.goal_spaces import point_features
-from goalmap.trajectories import Trajectories
+from goalmap.core.trajectories import Trajectories
+from goalmap.method.autoencoder import AutoencoderConfig
+from goalmap.method.distance import DistanceConfig
+from goalmap.method.exploration import GEPConfig, explore
+from goalmap.method.follower import FollowerConfig, InstructionFollower
+from goalmap.method.goal_spaces import point_features
 
 FAST = FollowerConfig(distance=DistanceConfig(epochs=4, batches_per_epoch=20, batch_size=256),
                       encoders={"gru-autoencoder": AutoencoderConfig(epochs=3, hidden=16, latent_dim=6)})
@@ -37,7 +37,7 @@ def test_exploration_with_shape_targets_ends_on_a_round_where_nothing_fits():
     # and the empty round's point features must still be a (0, 2k) block.
     task = goalmap.make_task("masspoint-traj")
     demos = task.demonstrate(2, seed=0)
-    from goalmap.exploration import explore_for
+    from goalmap.method.exploration import explore_for
     buffer = explore_for(task, 1_294, demos, seed=1)  # a budget whose last round stores nothing
     assert 0 < buffer.steps <= 1_294
 
@@ -93,7 +93,7 @@ def test_focused_exploration():
 
 
 def test_focus_by_shape_brings_the_buffer_nearer_the_demonstrations():
-    from goalmap.goal_spaces import point_features
+    from goalmap.method.goal_spaces import point_features
 
     task = goalmap.make_task("reacher-traj")
     demos = task.demonstrate(2, seed=0)
@@ -115,7 +115,7 @@ def test_focus_by_shape_brings_the_buffer_nearer_the_demonstrations():
 
 
 def test_focus_noise_sets_the_focused_candidates_sigma_only():
-    from goalmap.goal_spaces import point_features
+    from goalmap.method.goal_spaces import point_features
 
     task = goalmap.make_task("reacher-traj")
     demos = task.demonstrate(2, seed=0)
@@ -159,7 +159,7 @@ def test_a_trajectory_goals_run_records_the_oracle_below_the_follower(method):
 def test_other_layout_runs_e1s_ours_on_the_other_layout_with_the_oracle():
     from goalmap.envs.layouts import OTHER_LAYOUTS
     from goalmap.experiments import execute, get_experiment, plan_runs
-    from goalmap.experiments.other_layout import other_task
+    from goalmap.experiments.catalog.other_layout import other_task
 
     exp = get_experiment("other-layout")
     assert exp.label == "T2" and exp.paper == "ours" and not exp.in_report
@@ -180,7 +180,7 @@ def test_other_layout_runs_e1s_ours_on_the_other_layout_with_the_oracle():
 
 
 def test_nearest_in_shape_picks_the_entry_most_like_the_demonstrations(traj):
-    from goalmap.analysis import nearest_in_shape
+    from goalmap.method.analysis import nearest_in_shape
 
     task, buffer, demos = traj
     picks = nearest_in_shape(task, buffer, demos)
@@ -191,7 +191,7 @@ def test_nearest_in_shape_picks_the_entry_most_like_the_demonstrations(traj):
         d = np.linalg.norm(fb - fd[demos.instruction_indices == k].mean(axis=0), axis=1)
         assert d[pick] == d.min()
     # a buffer holding the demonstrations themselves picks, for each instruction, one of its own demonstrations
-    from goalmap.buffer import Buffer
+    from goalmap.method.buffer import Buffer
 
     own = Buffer(task.name, task.goals(demos), np.zeros((len(demos), task.param_dim)), demos.obs, demos.lengths,
                  int(demos.lengths.sum()))
@@ -209,7 +209,7 @@ def _t1_record(task, method, seed, scores, oracle):
 def test_variant_table_means_intervals_and_the_oracle_once_per_buffer():
     from scipy import stats
 
-    from goalmap.experiments.trajectory_goals import variant_markdown, variant_table
+    from goalmap.experiments.catalog.trajectory_goals import variant_markdown, variant_table
 
     recs = [_t1_record("masspoint-traj", "ours", s, (0.3, 0.2 + 0.01 * s, 0.2), (0.1, 0.05, 0.04)) for s in range(3)]
     recs += [_t1_record("masspoint-traj", "ours-latent", s, (0.2, 0.08, 0.07), (0.1, 0.05, 0.04)) for s in range(3)]
@@ -227,7 +227,7 @@ def test_variant_table_means_intervals_and_the_oracle_once_per_buffer():
 
 
 def test_pick_default_applies_the_rule_written_before_the_runs():
-    from goalmap.experiments.trajectory_goals import pick_default
+    from goalmap.experiments.catalog.trajectory_goals import pick_default
 
     def recs(method, at100, at200, spread=0.0):
         return [_t1_record(t, method, s, (0.3, at100 + spread * (s - 1), at200), (0.1, 0.05, 0.04))
@@ -245,8 +245,9 @@ def test_pick_default_applies_the_rule_written_before_the_runs():
 
 def test_layout_table_sets_the_other_layout_beside_t1s_pick_each_with_its_own_oracle(tmp_path):
     from goalmap import plots
-    from goalmap.experiments import other_layout, thresholds
-    from goalmap.experiments.other_layout import layout_markdown, layout_table
+    from goalmap.experiments import thresholds
+    from goalmap.experiments.catalog import other_layout
+    from goalmap.experiments.catalog.other_layout import layout_markdown, layout_table
 
     t1 = [_t1_record(t, "ours-latent", s, (0.2, 0.08, 0.07), (0.1, 0.05, 0.04))
           for t in ("masspoint-traj", "reacher-traj") for s in range(3)]

@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 
 import goalmap
-from goalmap.analysis import buffer_scores, reference_picks
-from goalmap.distance import DistanceConfig, fit_distance
-from goalmap.exploration import explore
-from goalmap.follower import FollowerConfig, InstructionFollower
-from goalmap.keypoints import KeyPointEncoder, key_points, keypoint_distances
-from goalmap.trajectories import Trajectories
+from goalmap.core.trajectories import Trajectories
+from goalmap.method.analysis import buffer_scores, reference_picks
+from goalmap.method.distance import DistanceConfig, fit_distance
+from goalmap.method.exploration import explore
+from goalmap.method.follower import FollowerConfig, InstructionFollower
+from goalmap.method.keypoints import KeyPointEncoder, key_points, keypoint_distances
 
 
 def _path(points, steps=20, horizon=40):
@@ -44,7 +44,7 @@ def test_the_key_point_distance_is_the_task_rule_with_the_demonstration_s_points
     kp = key_points(demos)
     for i in (0, 4):  # the task's metric with the demonstration's key points as (waypoint, target)
         way, tgt = np.tile(kp[i, :2], (len(tr), 1)), np.tile(kp[i, 2:], (len(tr), 1))
-        np.testing.assert_allclose(d[i], goalmap.metrics.traj_score(tr.obs, tr.lengths, way, tgt))
+        np.testing.assert_allclose(d[i], goalmap.core.metrics.traj_score(tr.obs, tr.lengths, way, tgt))
     # a demonstration is at distance 0 from itself
     np.testing.assert_allclose(np.diag(keypoint_distances(demos, demos)), 0.0, atol=1e-6)
 

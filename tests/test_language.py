@@ -10,11 +10,9 @@ import numpy as np
 import pytest
 
 import goalmap
-from goalmap.distance import DistanceConfig
+from goalmap.core.trajectories import Demos
 from goalmap.envs import layouts
 from goalmap.envs.drawing import instruction_colors
-from goalmap.exploration import explore
-from goalmap.follower import FollowerConfig, InstructionFollower
 from goalmap.language import (
     NEW_WORDS,
     TRAIN,
@@ -30,7 +28,9 @@ from goalmap.language import (
     words,
 )
 from goalmap.language.places import DIRECTIONS
-from goalmap.trajectories import Demos
+from goalmap.method.distance import DistanceConfig
+from goalmap.method.exploration import explore
+from goalmap.method.follower import FollowerConfig, InstructionFollower
 
 TASKS = ["masspoint-goal", "masspoint-traj", "reacher-goal", "reacher-traj"]
 #: Another MassPoint layout: a unique top (T2), a unique bottom (T3), a 2nd from the right (T1).

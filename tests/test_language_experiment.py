@@ -9,8 +9,8 @@ import goalmap
 from goalmap.baselines import bc
 from goalmap.baselines.wrapper import rollout_instructions
 from goalmap.experiments import get_experiment, plan_runs, read_result
-from goalmap.experiments.definitions import run_data_efficiency
-from goalmap.experiments.language import (
+from goalmap.experiments.catalog.definitions import run_data_efficiency
+from goalmap.experiments.catalog.language import (
     METHODS,
     QUICK_TASKS,
     LanguageConfig,
@@ -19,8 +19,8 @@ from goalmap.experiments.language import (
     pick_encoder,
     reading_rates,
     run_language,
-    split_table,
 )
+from goalmap.experiments.catalog.language_results import split_table
 from goalmap.language import EnglishInstructions, encoders
 
 pytest.importorskip("sentence_transformers", reason="the language extra (pip install 'goalmap[language]') is missing")
@@ -52,7 +52,7 @@ def test_reading_rates_read_every_held_out_split_and_the_training_sentences_righ
     assert set(by_split) == {"train", "paraphrase", "new-words"}
     assert by_split["train"]["read"] == 1.0  # the projection is fitted on them
     assert all(0.0 <= r["read"] <= 1.0 and r["n"] > 0 for r in rows)
-    from goalmap.experiments.language import reading_markdown
+    from goalmap.experiments.catalog.language import reading_markdown
 
     table = reading_markdown(rows + [{**r, "encoder": "x", "read": 0.5} for r in rows])
     assert "| task | encoder | paraphrase | new-words |" in table  # no composition column without one
@@ -167,7 +167,7 @@ def test_ours_onehot_is_experiment_1s_follower():
 def test_buffer_ceiling_is_the_runs_own_buffers_best_and_bounds_one_hot():
     """The oracle over each run's buffer, explored again: never below what ours with one-hot codes reaches on
     it, and a run whose buffer cannot be explored again (another number of steps spent) is refused."""
-    from goalmap.experiments.language import buffer_ceiling
+    from goalmap.experiments.catalog.language_results import buffer_ceiling
 
     cfg = LanguageConfig(grid=(500, 1_000), demos_per_instruction=1, sentences_per_demo=2)
     records = [{"experiment": "language", "task": "masspoint-goal", "method": "ours-onehot", "seed": seed,
@@ -253,7 +253,7 @@ def test_cli_trains_saves_and_says(tmp_path, capsys):
             assert "score 0." in text and "success" in text
     # the loaded follower is the saved one: the same choice as in the training run
     follower = goalmap.InstructionFollower.load(out)
-    from goalmap.say import load_task, say
+    from goalmap.method.say import load_task, say
 
     again = load_task(out, follower)
     np.testing.assert_array_equal(again.instructions, task.instructions)
@@ -285,13 +285,13 @@ def test_cli_say_errors(tmp_path, capsys):
     (onehot / "language.json").write_text("{not json")
     assert main(["follow", "masspoint-goal", "--load", str(onehot), "--say", "go to T1"]) == 2
     assert "language record" in capsys.readouterr().err
-    from goalmap.say import save_language
+    from goalmap.method.say import save_language
 
     save_language(goalmap.make_task("masspoint-goal", instruction_set="english"), onehot)  # codes of another set
     assert main(["follow", "masspoint-goal", "--load", str(onehot), "--say", "go to T1"]) == 2
     assert "differs" in capsys.readouterr().err
     with pytest.raises(ValueError, match="sentence"):
-        from goalmap.say import say
+        from goalmap.method.say import say
 
         say(goalmap.InstructionFollower.load(onehot),
             goalmap.make_task("masspoint-goal", instruction_set=EnglishInstructions()), "  ")
@@ -313,7 +313,7 @@ def _records():
 
 
 def test_page_numbers_and_the_paraphrase_check():
-    from goalmap.experiments.language import page_numbers, paraphrase_check
+    from goalmap.experiments.catalog.language_results import page_numbers, paraphrase_check
 
     records = _records()
     checks = {c["task"]: c for c in paraphrase_check(records)}
@@ -345,7 +345,7 @@ def test_the_chapter_glues_every_number_it_cites():
     import re
 
     from goalmap.experiments import PROJECT_ROOT
-    from goalmap.experiments.language import page_numbers
+    from goalmap.experiments.catalog.language_results import page_numbers
 
     spec = importlib.util.spec_from_file_location("book_numbers", PROJECT_ROOT / "tests" / "test_book_numbers.py")
     book_numbers = importlib.util.module_from_spec(spec)
@@ -366,7 +366,7 @@ def test_the_chapter_glues_every_number_it_cites():
 def test_language_figures():
     from matplotlib.figure import Figure
 
-    from goalmap.experiments.language import split_table
+    from goalmap.experiments.catalog.language_results import split_table
     from goalmap.plots import language as lplots
 
     a, b = lplots.pca_2d(np.eye(4)[[0, 1, 2, 3, 0]], np.eye(4)[:2])

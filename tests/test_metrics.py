@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from goalmap import Trajectories, make_task
-from goalmap.metrics import goal_score, traj_score, traj_terms
+from goalmap.core.metrics import goal_score, traj_score, traj_terms
 
 
 def _traj(points, T=6):

@@ -10,9 +10,9 @@ from matplotlib.figure import Figure
 from PIL import Image
 
 import goalmap
-from goalmap.distance import DistanceConfig
-from goalmap.exploration import explore
-from goalmap.follower import FollowerConfig, InstructionFollower
+from goalmap.method.distance import DistanceConfig
+from goalmap.method.exploration import explore
+from goalmap.method.follower import FollowerConfig, InstructionFollower
 from goalmap.plots.panel import draw_choices, follow_panel, follow_target, panel_is_live
 
 #: A light Dist_phi training: the tests check what the panel does with a follower, not how well it follows.

@@ -219,8 +219,8 @@ def test_markdown_table():
 
 
 def test_draw_picks_one_line_per_rule_per_instruction():
-    from goalmap.analysis import buffer_scores
-    from goalmap.exploration import explore
+    from goalmap.method.analysis import buffer_scores
+    from goalmap.method.exploration import explore
 
     t = make_task("masspoint-traj")
     buffer, demos = explore(t, 2_000, seed=0), t.demonstrate(2, seed=0)

@@ -2,8 +2,9 @@
 
 import pytest
 
-from goalmap.experiments import PROJECT_ROOT, plan_runs, report
-from goalmap.io import write_json_atomic
+from goalmap.core.io import write_json_atomic
+from goalmap.experiments import PROJECT_ROOT, plan_runs
+from goalmap.report import report
 
 
 def _write(tmp_path, experiment, task, curves):

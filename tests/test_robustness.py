@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import goalmap
-from goalmap.experiments.robustness import PerturbedStarts, perturbed_actor, perturbed_params, robustness_table
+from goalmap.experiments.catalog.robustness import PerturbedStarts, perturbed_actor, perturbed_params, robustness_table
 
 
 @pytest.mark.parametrize("name", ["masspoint-goal", "reacher-traj"])

@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 
 import goalmap
-from goalmap.experiments.definitions import follower_config
+from goalmap.experiments.catalog.definitions import follower_config
 from goalmap.experiments.results import load_results, provenance
-from goalmap.experiments.trajectory_goals import VARIANTS, explore_variant, pick_default
-from goalmap.io import write_json_atomic
+from goalmap.experiments.catalog.trajectory_goals import VARIANTS, explore_variant, pick_default
+from goalmap.core.io import write_json_atomic
 from goalmap.plots.animation import follow_frames, save_animation
 
 HERE = Path(__file__).resolve().parent

@@ -7,7 +7,7 @@
 
 Both see the task through :class:`goalmap.baselines.wrapper.InstructionEnv`
 (position, instruction code, phase) and are scored like the follower.
-Chapter 5's budgets are in the profile (:mod:`goalmap.profiles`).
+Chapter 5's budgets are in the profile (:mod:`goalmap.tasks.profiles`).
 """
 
 from goalmap.baselines.wrapper import InstructionEnv, evaluate, random_scores, rollout_instructions

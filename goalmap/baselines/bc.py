@@ -32,12 +32,12 @@ from goalmap.baselines.wrapper import (
     observation_dim,
     rollout_instructions,
 )
-from goalmap.checks import check_positive_int
-from goalmap.io import check_digests, file_digests, write_bytes_atomic
+from goalmap.core.checks import check_positive_int
+from goalmap.core.io import check_digests, file_digests, write_bytes_atomic
+from goalmap.core.threads import torch_threads
+from goalmap.core.timing import phase
+from goalmap.core.trajectories import Demos, Trajectories, own_codes
 from goalmap.tasks import Task
-from goalmap.threads import torch_threads
-from goalmap.timing import phase
-from goalmap.trajectories import Demos, Trajectories, own_codes
 
 
 @dataclass(frozen=True)

@@ -57,9 +57,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from goalmap.checks import check_int
+from goalmap.core.checks import check_int
+from goalmap.core.trajectories import Trajectories, pad_after_end
 from goalmap.tasks import Task
-from goalmap.trajectories import Trajectories, pad_after_end
 
 #: ``act(obs) -> actions``: ``(n, obs_dim)`` float32 wrapper observations to ``(n, act_dim)`` actions.
 Actor = Callable[[np.ndarray], np.ndarray]

@@ -12,7 +12,7 @@ from matplotlib import colormaps, patches
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from goalmap.checks import check_int
+from goalmap.core.checks import check_int
 from goalmap.envs.base import Environment, get_environment
 
 #: Colours of the arena's fixed parts.

@@ -32,7 +32,7 @@ REACHER_TARGETS = _polar(0.15, [60, 120, 180, 240, 300])
 REACHER_WAYPOINTS = _polar(0.18, [90, 270])
 
 #: A second layout per trajectory task (ours), to check off the default layout a choice made on it
-#: (experiment T2, :mod:`goalmap.experiments.other_layout`). MassPoint: targets on a wider ring, two on
+#: (experiment T2, :mod:`goalmap.experiments.catalog.other_layout`). MassPoint: targets on a wider ring, two on
 #: the lower sides, waypoints just above the middle of the arena; Reacher: targets and waypoints turned
 #: to other angles. The scripted demonstrator succeeds on every instruction of both (measured over 20
 #: demonstrations per instruction: MassPoint all 20 on each; Reacher at least 15 on each, all 20 on 8 of 10).

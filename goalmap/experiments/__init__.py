@@ -2,24 +2,15 @@
 
 An experiment is one record (:class:`Experiment`), registered by name
 (:func:`register_experiment`); the paper's four are in
-:mod:`goalmap.experiments.definitions`. ``run_experiment("data-efficiency",
+:mod:`goalmap.experiments.catalog.definitions`. ``run_experiment("data-efficiency",
 "quick")`` runs every (task, method, seed) of one, skipping the runs already
 in ``results/``.
 """
 
 from pathlib import Path as _Path
 
-from goalmap.experiments import (
-    cheap_follower,  # noqa: F401  (registers C1, ours)
-    cheap_ppo,  # noqa: F401  (registers C2, ours)
-    definitions,  # noqa: F401  (registers the paper's four experiments)
-    demo_efficiency,  # noqa: F401  (registers D1, ours)
-    language,  # noqa: F401  (registers L1, ours)
-    other_layout,  # noqa: F401  (registers T2, ours)
-    ppo_tuning,  # noqa: F401  (registers P1, ours)
-    trajectory_goals,  # noqa: F401  (registers T1, ours)
-)
-from goalmap.experiments.definitions import (
+from goalmap.experiments import catalog  # noqa: F401  (registers every experiment of the catalogue)
+from goalmap.experiments.catalog.definitions import (
     ActionSwapConfig,
     DataEfficiencyConfig,
     InstructionSwapConfig,
@@ -95,7 +86,7 @@ def results_for(name: str, *, profile: str | None = None, results_dir=None, scra
     the tests and the book build do, computes them once per version of the
     code). ``where`` says which.
     """
-    from goalmap.profiles import get_profile
+    from goalmap.tasks.profiles import get_profile
 
     profile = profile or get_profile().name
     results_dir = _Path(results_dir) if results_dir is not None else PROJECT_ROOT / "results"

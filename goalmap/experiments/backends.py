@@ -35,13 +35,13 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Callable
 
-from goalmap import timing
+from goalmap.core import timing
 
 __all__ = ["BACKENDS", "InlineBackend", "PoolBackend", "RayBackend", "make_backend", "record_run"]
 
 #: The backends a sweep can run on (the command line's ``--backend``).
 BACKENDS = ("local", "ray")
-#: Where a sweep keeps its shared fits (:mod:`goalmap.fit_cache`), inside its results folder.
+#: Where a sweep keeps its shared fits (:mod:`goalmap.core.fit_cache`), inside its results folder.
 FIT_CACHE = ".fit-cache"
 #: Torch threads of one run (the Ray backend sets it to the run's CPUs).
 THREADS_PER_RUN = 1
@@ -51,9 +51,9 @@ _WATCH = 0.5
 
 def record_run(run, fn: Callable, cache_dir: str | None) -> dict:
     """Execute ``fn(run)`` and return the run's record (its curve, timings and provenance), unwritten."""
-    from goalmap import fit_cache
+    from goalmap.core import fit_cache
+    from goalmap.core.version import __version__
     from goalmap.experiments.results import provenance, validate_result
-    from goalmap.version import __version__
 
     timing.reset()
     before = dict(fit_cache.STATS)

@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from goalmap.core.tables import text_table
 from goalmap.experiments.results import Run
-from goalmap.tables import text_table
 
 __all__ = ["RunCost", "compute_markdown", "compute_spent", "cost_table", "estimate", "format_seconds", "measured_costs",
            "schedule"]
@@ -124,7 +124,7 @@ def cost_table(costs: list[RunCost], jobs: int) -> str:
 
 def compute_spent(records: dict) -> list[dict]:
     """The compute the runs ``records`` (``experiment -> records``, as
-    :func:`goalmap.experiments.report.load_full_results` returns) spent: one row per (experiment, method)
+    :func:`goalmap.report.report.load_full_results` returns) spent: one row per (experiment, method)
     ``{"experiment", "method", "runs", "seconds"}`` (the sum of the runs' ``wall_time_s``), in the
     experiments' order, then by method."""
     rows = []
@@ -139,8 +139,8 @@ def compute_spent(records: dict) -> list[dict]:
 def compute_markdown(rows: list[dict], *, label=str) -> str:
     """:func:`compute_spent` as Markdown: runs, compute and its share of the total per (experiment, method),
     then the total; ``label(method)`` names the methods."""
+    from goalmap.core.tables import markdown_table
     from goalmap.experiments.registry import get_experiment
-    from goalmap.tables import markdown_table
 
     total = sum(r["seconds"] for r in rows) or 1.0
     body = [[get_experiment(r["experiment"]).label, label(r["method"]), r["runs"],

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
-from goalmap.version import code_hash  # re-exported: which code made a result
+from goalmap.core.version import code_hash  # re-exported: which code made a result
 
 #: Keys every results file holds (the schema checked by :func:`validate_result`).
 RESULT_KEYS = {
@@ -36,8 +36,8 @@ RESULT_KEYS = {
 }
 #: Keys a results file may hold besides (results made before provenance was recorded lack them).
 OPTIONAL_KEYS = {"provenance": dict, "settings": dict, "phases": dict, "fit_cache": dict}
-"""``phases``: seconds per phase of the run (:mod:`goalmap.timing`), where its wall time went;
-``fit_cache``: the fits the run found done by an earlier run of its sweep (:mod:`goalmap.fit_cache`)."""
+"""``phases``: seconds per phase of the run (:mod:`goalmap.core.timing`), where its wall time went;
+``fit_cache``: the fits the run found done by an earlier run of its sweep (:mod:`goalmap.core.fit_cache`)."""
 
 
 @dataclass(frozen=True)
@@ -199,11 +199,16 @@ def _cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
-#: The code this process runs, read when it starts (files changed later do not change it).
+#: The code this process runs, read once (files changed later do not change it).
 _STARTUP = {}
 
 
-def _startup() -> dict:
+def code_provenance() -> dict:
+    """``{"code_hash", "git_commit"}`` of the code this process runs, read at the first call and kept.
+
+    :func:`~goalmap.experiments.runner.run_sweep` calls it before any run (its worker processes inherit
+    it), so that a commit made while a sweep runs is not credited with its results. Nothing calls it at
+    import: importing goalmap runs no ``git``."""
     if not _STARTUP:
         _STARTUP.update(code_hash=code_hash(), git_commit=_git_commit())
     return _STARTUP
@@ -213,8 +218,7 @@ def provenance() -> dict:
     """Where a result comes from: code, versions, machine (recorded in every new results file).
 
     The code hash and git commit are those of the code when the process
-    started (:func:`_startup`, called when :mod:`goalmap.experiments` is
-    imported), so that a commit made while a sweep runs is not credited with
+    started (:func:`code_provenance`, called when a sweep starts), so that a commit made while a sweep runs is not credited with
     its results.
     """
     from importlib.metadata import PackageNotFoundError, version
@@ -227,7 +231,7 @@ def provenance() -> dict:
 
     import torch
 
-    start = _startup()
+    start = code_provenance()
     return {
         "code_hash": start["code_hash"], "git_commit": start["git_commit"],
         "python": platform.python_version(),

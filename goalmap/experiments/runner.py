@@ -22,7 +22,7 @@
   host: no refresh for :data:`STALE_AFTER` seconds) is taken over.
 - **No duplicates.** Runs are deduplicated by run id, with a warning.
 - **Shared fits.** The runs of a sweep share their fits through a
-  content-addressed cache in ``<results>/.fit-cache`` (:mod:`goalmap.fit_cache`):
+  content-addressed cache in ``<results>/.fit-cache`` (:mod:`goalmap.core.fit_cache`):
   a follower fitted on the same bytes with the same settings and seed by an
   earlier run (Experiment 4's ``sigma = 0.1`` is Experiment 1's follower
   again) is read back, bit for bit, not fitted again. A record's
@@ -43,19 +43,17 @@ from typing import Callable
 
 import numpy as np
 
+from goalmap.core.io import write_json_atomic
 from goalmap.experiments.registry import config_dict, config_from_dict, get_experiment
 from goalmap.experiments.results import (
     RESULT_KEYS,
     Run,
-    _startup,
+    code_provenance,
     load_results,
     quarantine,
     read_result,
     validate_result,
 )
-from goalmap.io import write_json_atomic
-
-_startup()  # the code this process runs: read now, before any run
 
 __all__ = ["RESULT_KEYS", "Run", "SweepError", "execute", "load_results", "plan_runs", "run_sweep", "validate_result"]
 
@@ -200,6 +198,7 @@ def run_sweep(runs: list[Run], fn: Callable[[Run], list], *, results_dir="result
     cache_dir = str(results_dir / FIT_CACHE) if cache else None
     if not pending:
         return [r.path(results_dir) for r in runs]
+    code_provenance()  # the code this sweep runs: read now, before any run (its workers inherit it)
     pool = make_backend(backend, jobs, cache_dir, address=address, cpus_per_run=cpus_per_run,
                         max_retries=max_retries)
     if weights and not any(w is not None for w in weights.values()):
@@ -277,7 +276,7 @@ def _unique(values, what: str) -> tuple:
 
 def plan_runs(name: str, profile: str, *, tasks=None, methods=None, seeds=None) -> list[Run]:
     """Every run of experiment ``name`` on ``profile`` (optionally narrowed to some tasks, methods, seeds)."""
-    from goalmap.profiles import get_profile
+    from goalmap.tasks.profiles import get_profile
 
     exp = get_experiment(name)
     cfg = exp.config(profile)

@@ -96,7 +96,7 @@ def threshold_markdown(records: list[dict], x_unit: str = "steps", label=str) ->
     ``label(method)`` names each method (default: its id, as the command line
     takes it; the book passes :func:`goalmap.plots.method_label`).
     """
-    from goalmap.tables import markdown_table
+    from goalmap.core.tables import markdown_table
 
     rows = []
     for r in threshold_table(records, thresholds()):

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from goalmap.checks import check_int, check_seed
+from goalmap.core.checks import check_int, check_seed
 from goalmap.language import places
 from goalmap.language.lexicon import NEW_WORDS, TEMPLATES, TRAIN, Lexicon, held_out_words, words
 

@@ -41,7 +41,7 @@ import math
 import numpy as np
 from matplotlib.colors import TABLEAU_COLORS, to_rgb
 
-from goalmap.checks import check_int
+from goalmap.core.checks import check_int
 from goalmap.envs.drawing import instruction_colors
 
 __all__ = ["DIRECTIONS", "MARGIN", "RANK_WORDS", "as_points", "color_names", "relations", "target_colors"]

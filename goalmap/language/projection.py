@@ -52,7 +52,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import linalg
 
-from goalmap.checks import check_number
+from goalmap.core.checks import check_number
 
 __all__ = ["MODES", "InstructionProjection", "ledoit_wolf_shrinkage"]
 

@@ -45,11 +45,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from goalmap.checks import check_int, check_seed
+from goalmap.core.checks import check_int, check_seed
+from goalmap.core.trajectories import Demos
 from goalmap.language.encoders import ENCODERS, SentenceEncoder, encode_cached, load_encoder
 from goalmap.language.grammar import Grammar, SplitSizes, normalise
 from goalmap.language.projection import InstructionProjection
-from goalmap.trajectories import Demos
 
 __all__ = ["PROJECTIONS", "EnglishInstructions", "TaskLanguage", "encode_sentences", "label_demos", "split_codes"]
 

@@ -15,6 +15,7 @@ backend, headless included. The notebooks make the figures
 - :mod:`~goalmap.plots.experiments`: the experiments' figures (chapters 6 to 9).
 """
 
+from goalmap.core.tables import markdown_table
 from goalmap.plots.arenas import (
     arena_limits,
     draw_arena,
@@ -60,7 +61,6 @@ from goalmap.plots.style import (
     save_figure,
     use_book_style,
 )
-from goalmap.tables import markdown_table
 
 __all__ = [
     "ARENA_COLORS", "METHOD_COLORS", "METHOD_LABELS", "VARIANT_COLORS", "arena_limits", "draw_arena", "draw_cem_iterations",

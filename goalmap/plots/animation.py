@@ -185,7 +185,7 @@ def animation_bytes(frames, *, fps: int = 12, format: str = "gif", colors: int =
 
 def save_animation(frames, path, *, fps: int = 12) -> Path:
     """Write ``frames`` to ``path`` (``.gif`` or ``.webp``) atomically; returns the path."""
-    from goalmap.io import write_bytes_atomic
+    from goalmap.core.io import write_bytes_atomic
 
     path = Path(path)
     if path.suffix.lower() not in ANIMATION_SUFFIXES:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from goalmap import metrics
+from goalmap.core import metrics
 from goalmap.envs.drawing import arena_limits, draw_arena, instruction_colors, render_arena_rgb
 
 __all__ = ["arena_limits", "draw_arena", "draw_goal_metric", "draw_instruction_panels", "draw_traj_metric",
@@ -137,7 +137,7 @@ def draw_traj_metric(ax, task, trajectories, instruction: int, *, row: int = 0):
     ``trajectories``, ``o_{t*}`` (the closest approach to the waypoint) with
     the line ``d1`` to the waypoint, and the closest approach to the target
     at or after ``t*`` with the line ``d2``. The terms come from
-    :func:`goalmap.metrics.traj_terms`. Returns ``{"t_star", "t_target",
+    :func:`goalmap.core.metrics.traj_terms`. Returns ``{"t_star", "t_target",
     "d1", "d2", "score"}``.
     """
     one = _one_row(trajectories, row)

@@ -18,8 +18,6 @@ import json
 
 import numpy as np
 
-from goalmap.experiments.registry import get_experiment
-from goalmap.experiments.summary import group, mean_curve
 from goalmap.plots.style import BOOK_WIDTH_IN, method_color, method_label, save_figure
 
 __all__ = ["draw_experiment_panel", "draw_oracle", "figure_experiment", "figure_other_layout", "figure_steps_to_threshold",
@@ -141,6 +139,8 @@ def plain_log_ticks(axis):
 def draw_experiment_panel(ax, records, task_name: str, threshold: float, *, x: str = "steps"):
     """One panel: every method's curve on ``task_name`` (mean; 95% interval from :data:`MIN_BAND_SEEDS`
     seeds), and the threshold."""
+    from goalmap.experiments.summary import group, mean_curve
+
     mine = [r for r in records if r["task"] == task_name]
     for (method,), recs in sorted(group(mine, keys=("method",)).items()):
         c = mean_curve(recs, x)
@@ -177,6 +177,8 @@ def figure_experiment(records, experiment: str, thresholds: dict, *, save_to=Non
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
 
+    from goalmap.experiments.registry import get_experiment
+
     exp = get_experiment(experiment)
     tasks = list(tasks or exp.task_names())
     recs = [r for r in records if r["experiment"] == experiment]
@@ -204,7 +206,7 @@ def figure_experiment(records, experiment: str, thresholds: dict, *, save_to=Non
 def figure_steps_to_threshold(rows, *, save_to=None):
     """Steps to the success threshold of every experiment, task and method, on one log axis.
 
-    ``rows`` are :func:`goalmap.experiments.report.steps_data`'s. One panel
+    ``rows`` are :func:`goalmap.report.report.steps_data`'s. One panel
     per experiment, stacked, each with its methods' legend under its axis'
     label. A filled marker is the first budget from which the mean score
     stays at or below the threshold; an open marker with an arrow is a method
@@ -214,6 +216,8 @@ def figure_steps_to_threshold(rows, *, save_to=None):
     import matplotlib as mpl
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
+
+    from goalmap.experiments.registry import get_experiment
 
     experiments = list(dict.fromkeys(r["experiment"] for r in rows))
     xlabels = [wrap_text(get_experiment(exp).x_label + " to the threshold", BOOK_WIDTH_IN - 1.6)
@@ -265,7 +269,7 @@ def draw_oracle(ax, records):
     for the uniform GEP's buffer (black, dash-dot) and one per focused GEP
     (grey, dotted and dashed), where there are such records.
     """
-    from goalmap.experiments.trajectory_goals import VARIANTS, oracle_curve
+    from goalmap.experiments.catalog.trajectory_goals import VARIANTS, oracle_curve
 
     groups = {}
     for r in records:
@@ -292,7 +296,8 @@ def figure_other_layout(records, default_records, thresholds: dict, *, save_to=N
     """Experiment T2's figure: ours on the other layout against GEP steps, with the oracle of its buffers
     (black, dash-dot) and, thin and grey, the same method's mean on the default layout (``default_records``,
     T1's runs of it), where there are such records."""
-    from goalmap.experiments.trajectory_goals import oracle_curve
+    from goalmap.experiments.catalog.trajectory_goals import oracle_curve
+    from goalmap.experiments.summary import mean_curve
 
     def overlay(ax, task_name, recs):
         if not recs:

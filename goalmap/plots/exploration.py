@@ -44,7 +44,7 @@ def draw_exploration_snapshots(axes, task, buffer, at_steps, *, s=4.0, cmap="vir
     """One panel per step count: the arena and the goals the buffer held after that many steps.
 
     ``axes`` holds at least ``len(at_steps)`` axes; ``buffer`` is a
-    :class:`goalmap.buffer.Buffer` of ``task``. Each goal is coloured by the
+    :class:`goalmap.method.buffer.Buffer` of ``task``. Each goal is coloured by the
     step count at which it was reached (one colour scale over all panels), so
     the later panels show where exploration went last. Each title gives the
     step count and the number of goals, on two lines; ``ticks=False`` drops the

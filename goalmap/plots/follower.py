@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from goalmap.core.trajectories import Trajectories
 from goalmap.envs.drawing import draw_arena, instruction_colors, layout
 from goalmap.plots.arenas import draw_instruction_panels, draw_trajectories, legend_under_axes, short_meaning
 from goalmap.plots.exploration import goal_positions
-from goalmap.trajectories import Trajectories
 
 __all__ = ["PICK_COLORS", "draw_cem_iterations", "draw_followed", "draw_heatmap", "draw_picks", "draw_reconstructions",
            "draw_score_bars", "draw_training_curves", "goal_grid"]
@@ -65,7 +65,7 @@ def draw_heatmap(ax, task, values, xs, ys, *, instruction=None, cmap="magma_r", 
 
 
 def draw_cem_iterations(axes, task, result, *, row: int = 0, iterations=None, background=None):
-    """CEM (Algorithm 2) step by step for problem ``row`` of a recorded :class:`goalmap.cem.CEMResult`.
+    """CEM (Algorithm 2) step by step for problem ``row`` of a recorded :class:`goalmap.method.cem.CEMResult`.
 
     One panel per iteration in ``iterations`` (default: up to as many as
     ``axes``, spread over the run): the samples (grey), the elites (the
@@ -227,8 +227,8 @@ def draw_picks(axes, task, buffer, demos, picks: dict, scores=None):
     """Per instruction, the buffer trajectories that several rules pick, over the demonstrations.
 
     ``picks`` maps a rule's name to ``(n_instructions,)`` buffer indices (as
-    :func:`goalmap.analysis.reference_picks` returns); ``scores``, the
-    ``(n_instructions, len(buffer))`` metric (:func:`goalmap.analysis.buffer_scores`),
+    :func:`goalmap.method.analysis.reference_picks` returns); ``scores``, the
+    ``(n_instructions, len(buffer))`` metric (:func:`goalmap.method.analysis.buffer_scores`),
     adds each pick's score to the legend. Demonstrations are thin and grey;
     the rules' picks are drawn in :data:`PICK_COLORS`, with a legend under each
     panel. Returns the panels.

@@ -93,7 +93,7 @@ def draw_distance_map(ax, follower, task, code, *, instruction=None, resolution:
 
 
 def draw_said(ax, task, said, *, title: str | None = None):
-    """A typed sentence followed (a :class:`goalmap.say.Said`): the arena (its meant instruction ringed),
+    """A typed sentence followed (a :class:`goalmap.method.say.Said`): the arena (its meant instruction ringed),
     the followed trajectory in the colour of the instruction it was read as, and the goal searched for."""
     draw_arena(ax, task, instruction=said.meant, labels=True, route=False)
     color = instruction_colors(task.n_instructions)[said.read_as]
@@ -113,10 +113,10 @@ def _cell(mean, ci, fmt) -> str:
 
 
 def split_markdown(rows, label=str) -> str:
-    """Rows of :func:`goalmap.experiments.language.split_table` as Markdown, one table per task under its
+    """Rows of :func:`goalmap.experiments.catalog.language_results.split_table` as Markdown, one table per task under its
     name (narrow enough for a column): per method and split, the success rate and mean score with their
     95% intervals, and how often a sentence's code lies nearest its instruction's."""
-    from goalmap.tables import markdown_table
+    from goalmap.core.tables import markdown_table
 
     out = []
     for task in dict.fromkeys(r["task"] for r in rows):
@@ -130,7 +130,7 @@ def split_markdown(rows, label=str) -> str:
 
 def draw_split_bars(ax, rows, task: str, *, splits=("train", "paraphrase", "new-words", "composition"),
                     methods=("ours-english", "ours-english-raw", "bc-english")):
-    """Success per split on ``task`` (rows of :func:`goalmap.experiments.language.split_table`): one group of
+    """Success per split on ``task`` (rows of :func:`goalmap.experiments.catalog.language_results.split_table`): one group of
     bars per split, one bar per method with its 95% interval; the one-hot methods as horizontal lines."""
     mine = [r for r in rows if r["task"] == task]
     shown = [s for s in splits if any(r["split"] == s for r in mine)]
@@ -220,7 +220,7 @@ def figure_distance_maps(panels, task, *, save_to=None):
 
 
 def figure_said(task, saids, *, save_to=None, cols: int = 2):
-    """Typed sentences followed (:class:`goalmap.say.Said`), one panel each, the sentence and its score as
+    """Typed sentences followed (:class:`goalmap.method.say.Said`), one panel each, the sentence and its score as
     the title."""
     from matplotlib.figure import Figure
 

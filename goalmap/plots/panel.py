@@ -6,7 +6,7 @@ the whole method (CEM on ``Dist_phi(c_k, g)`` then GSP, as ``follower.follow(tas
 ``Dist_phi``, learned from demonstrations of the task's instructions, knows nothing of it; but in a goal task
 a goal is where the episode ends, so the target *is* the goal "reach (x, y)" asks for, and the goal-policy
 half of the method follows it: GSP takes the buffer entry whose goal is nearest
-(:func:`goalmap.gsp.nearest_policies`). It runs in the arena with the target added to the task's targets (a
+(:func:`goalmap.method.gsp.nearest_policies`). It runs in the arena with the target added to the task's targets (a
 task made with ``targets=``, as ``goalmap follow --targets`` makes it), so the episode ends when it touches
 the target, and is scored as that task's last instruction, "reach" the new target. New targets need a goal
 task and the task's own goal space; a target at one of the task's targets is that target's instruction.
@@ -25,14 +25,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from goalmap.checks import check_int
+from goalmap.core.checks import check_int
+from goalmap.core.trajectories import Trajectories
 from goalmap.envs.drawing import draw_arena, instruction_colors
-from goalmap.follower import InstructionFollower
-from goalmap.gsp import nearest_policies
+from goalmap.method.follower import InstructionFollower
+from goalmap.method.gsp import nearest_policies
 from goalmap.plots.arenas import draw_trajectories
 from goalmap.plots.exploration import goal_positions
 from goalmap.tasks import Task, make_task
-from goalmap.trajectories import Trajectories
 
 __all__ = ["Followed", "FollowPanel", "draw_choices", "draw_followed_target", "follow_panel", "follow_target",
            "panel_is_live"]

@@ -16,16 +16,16 @@ METHOD_COLORS = {
 }
 #: Variants of a method in shades of its colour (the noise levels of ours; 0.1 is ours' default).
 VARIANT_COLORS = {"ours-sigma0.01": "#9ecae1", "ours-sigma0.1": "#1f77b4", "ours-sigma0.5": "#08306b",
-                  # the goal spaces of experiment T1 (goalmap.experiments.trajectory_goals)
+                  # the goal spaces of experiment T1 (goalmap.experiments.catalog.trajectory_goals)
                   "ours-latent": "#17becf", "ours-latent-cem": "#9467bd", "ours-points": "#8c564b",
                   "ours-latent-focus": "#e377c2", "ours-latent-shapefocus": "#7b4173",
                   "ours-latent-finefocus": "#d6616b",
-                  # the cheaper fits of experiment C1 (goalmap.experiments.cheap_follower)
+                  # the cheaper fits of experiment C1 (goalmap.experiments.catalog.cheap_follower)
                   "ours-warm": "#bcbd22", "ours-warm-short": "#ff9896", "ours-default": "#08306b",
                   "ours-default-warm-short": "#c5b0d5", "ours-default-short": "#98df8a",
                   # PPO with several environments side by side (experiment C2)
                   "ppo-8envs": "#8c4a00", "ppo-tuned": "#d62728", "ppo-tuned-8envs": "#f7b6d2",
-                  # PPO's settings of experiment P1 (goalmap.experiments.ppo_tuning), in oranges and browns
+                  # PPO's settings of experiment P1 (goalmap.experiments.catalog.ppo_tuning), in oranges and browns
                   "ppo-lr-x3": "#e6550d", "ppo-lr-div3": "#fdae6b", "ppo-nsteps-div4": "#a63603",
                   "ppo-ent0.01": "#fdd0a2", "ppo-lr-x3-nsteps-div4": "#7f2704"}
 
@@ -107,7 +107,7 @@ def record_text_sizes() -> None:
     browser check (``.ci/browse_book.py``) reads them and computes the size in
     pixels at which the reader sees that text, beside the body text's. Once
     per process; the chapters call it in their first cell
-    (:func:`goalmap.experiments.chapter.book_style` for chapters 6 to 9).
+    (:func:`goalmap.report.chapter.book_style` for chapters 6 to 9).
     """
     import os
 

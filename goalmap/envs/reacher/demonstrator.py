@@ -17,7 +17,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from goalmap import metrics
+from goalmap.core import metrics
 from goalmap.envs.reacher.model import ALT_MAP, ReacherConfig, ReacherPool
 
 
@@ -123,7 +123,7 @@ def _plan_cached(action_space: str, targets: bytes, way: bytes, tgt: bytes, cfg:
         return np.linalg.solve(ALT_MAP, actions.T).T, qs
     from dataclasses import asdict
 
-    from goalmap import fit_cache
+    from goalmap.core import fit_cache
 
     fields = {"action_space": action_space, "targets": np.frombuffer(targets).tolist(),
               "waypoint": np.frombuffer(way).tolist(), "target": np.frombuffer(tgt).tolist(), "plan": asdict(cfg)}
@@ -156,7 +156,7 @@ def plan_reacher(action_space: str, targets, waypoint, target, cfg: PlanConfig =
     Found by the cross-entropy method over whole action sequences, scored by
     the trajectory metric in the simulator itself (a second, finer search
     refines a plan that is not good enough); cached per layout, in this
-    process and, in a sweep, in its fit cache (:func:`goalmap.fit_cache.arrays`). In the new
+    process and, in a sweep, in its fit cache (:func:`goalmap.core.fit_cache.arrays`). In the new
     action space the plan is the original space's, mapped through
     :data:`~goalmap.envs.reacher.model.ALT_MAP` (same torques, same path).
     """

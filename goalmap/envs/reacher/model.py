@@ -20,9 +20,9 @@ from functools import lru_cache
 import mujoco
 import numpy as np
 
+from goalmap.core.policies import MLPPolicy
+from goalmap.core.trajectories import pad_after_end
 from goalmap.envs.base import ACTION_SPACES
-from goalmap.policies import MLPPolicy
-from goalmap.trajectories import pad_after_end
 
 #: Initial state: both joints at 0 (arm along +x), no velocity.
 START_QPOS = np.zeros(2)

@@ -1,0 +1,182 @@
+"""``goalmap follow``: the method on one task (:func:`goalmap.method.pipeline.follow_task`), its table, figure
+and video; ``--load DIR`` follows with a saved follower, ``--say`` a typed sentence (:mod:`goalmap.method.say`)."""
+
+from __future__ import annotations
+
+import argparse
+import io
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from goalmap.cli.args import check_output_dir, check_output_file, points_arg, positive_int
+from goalmap.core.tables import text_table
+from goalmap.envs import task_names
+
+
+def add_follow_parser(sub) -> None:
+    """The ``follow`` subcommand's arguments."""
+    p = sub.add_parser("follow", help="explore, fit the follower, follow every instruction",
+                       description="Explore TASK with the Goal Exploration Process, fit the instruction "
+                                   "follower on demonstrations, follow every instruction and report the scores.",
+                       epilog="example: goalmap follow masspoint-goal --budget-steps 10000 --demos 5 "
+                              "--save runs/masspoint-goal\n"
+                              "         goalmap follow masspoint-goal --instruction-set english --budget-steps 10000 "
+                              "--demos 5 --save runs/english\n"
+                              "         goalmap follow masspoint-goal --load runs/english --say \"go to the top left "
+                              "target\"",
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("task", choices=task_names(), metavar="TASK", help=f"one of {', '.join(task_names())}")
+    p.add_argument("--budget-steps", type=positive_int, default=None,
+                   help="environment steps of the exploration (GEP); required unless --load")
+    p.add_argument("--demos", type=positive_int, default=None,
+                   help="demonstrations per instruction; required unless --load")
+    p.add_argument("--instruction-set", choices=("onehot", "english"), default="onehot",
+                   help="the instructions: one-hot codes (default), or English sentences (the [language] extra: "
+                        "Dist_phi trained on demonstrations labelled with the training sentences)")
+    p.add_argument("--load", type=Path, default=None, metavar="DIR",
+                   help="follow with the follower saved in DIR (no exploration, no fit)")
+    p.add_argument("--say", action="append", default=None, metavar="SENTENCE",
+                   help="follow this typed English sentence (repeatable): prints the goal, the buffer entry and, "
+                        "when known, the score against the instruction it was meant as")
+    p.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
+    p.add_argument("--search", choices=("cem", "enumerate"), default=None,
+                   help="goal search: CEM then the nearest buffer goal, or enumeration (default: the task's "
+                        "kind's, CEM on goal tasks and enumeration on trajectory tasks)")
+    p.add_argument("--targets", type=points_arg, default=None,
+                   help='target layout as JSON, e.g. "[[-0.5, 0.5], [0.5, 0.5]]" (default: the task\'s)')
+    p.add_argument("--waypoints", type=points_arg, default=None, help="waypoint layout as JSON (trajectory tasks)")
+    p.add_argument("--save", type=Path, default=None, metavar="DIR",
+                   help="save the follower, the scores and the figure in DIR")
+    p.add_argument("--figure", type=Path, default=None, metavar="PATH",
+                   help="where to write the figure (default DIR/follow.png with --save, else follow-TASK.png)")
+    p.add_argument("--video", type=Path, default=None, metavar="FILE",
+                   help="also write an animation of every instruction followed (.gif or .webp): the Reacher "
+                        "rendered by MuJoCo, MassPoint in its arena")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
+def _say(follower, task, sentences, args, out) -> None:
+    from goalmap.method.say import describe, say
+
+    for sentence in sentences:
+        for line in describe(task, say(follower, task, sentence, search=args.search, seed=args.seed)):
+            print(line, file=out)
+
+
+def run_follow_loaded(args, out) -> int:
+    """``goalmap follow TASK --load DIR [--say S ...]``: a saved follower, no exploration and no fit."""
+    from goalmap.method.follower import InstructionFollower
+    from goalmap.method.say import LANGUAGE_FILE, load_task
+
+    for flag, value in (("--budget-steps", args.budget_steps), ("--demos", args.demos), ("--save", args.save),
+                        ("--video", args.video), ("--targets", args.targets), ("--waypoints", args.waypoints)):
+        if value is not None:
+            raise ValueError(f"{flag} is not used with --load (the saved follower has its buffer and layout)")
+    if not args.load.is_dir():
+        raise ValueError(f"--load {str(args.load)!r} is not a folder holding a saved follower")
+    follower = InstructionFollower.load(args.load)
+    if follower.info.get("task_name") != args.task:
+        raise ValueError(f"--load {str(args.load)!r} holds a follower of {follower.info.get('task_name')!r}, "
+                         f"not of {args.task!r}")
+    english = (args.load / LANGUAGE_FILE).is_file()
+    if args.say and not english:
+        raise ValueError(f"--say needs a follower trained on English sentences; {str(args.load)!r} holds one of "
+                         f"one-hot codes (train one with --instruction-set english --save DIR)")
+    if english:
+        task = load_task(args.load, follower)
+    else:
+        from goalmap.tasks import make_task
+
+        info = follower.info.get("task") or {}
+        task = make_task(args.task, targets=info.get("targets"),
+                         waypoints=info.get("waypoints") if args.task.endswith("-traj") else None)
+    print(f"{task.name}: follower loaded from {args.load} ({len(follower.buffer)} buffer entries, "
+          f"{follower.code_dim}-D codes)", file=out)
+    if args.say:
+        _say(follower, task, args.say, args, out)
+        return 0
+    if english:  # load_task checked the task (its codes refitted here, equal up to rounding)
+        scores, _ = follower.follow_codes(task, task.instructions, np.arange(task.n_instructions), search=args.search,
+                                          seed=args.seed)
+    else:
+        scores, _ = follower.follow(task, search=args.search, seed=args.seed)
+    success = task.success(scores)
+    rows = [[task.meanings[k], f"{scores[k]:.4f}", "yes" if success[k] else "no"] for k in range(task.n_instructions)]
+    print(text_table(["instruction", "score", "success"], rows), file=out)
+    print(f"mean score {scores.mean():.4f}, success {success.mean():.0%}", file=out)
+    return 0
+
+
+def run_follow(args, out=None) -> int:
+    """Run ``goalmap follow``; returns the exit status."""
+    out = sys.stdout if out is None else out  # looked up at call time (stdout may be swapped)
+    if args.load is not None:
+        if args.instruction_set != "onehot":
+            raise ValueError("--instruction-set is not used with --load (the saved follower knows its own)")
+        return run_follow_loaded(args, out)
+    if args.budget_steps is None or args.demos is None:
+        raise ValueError("--budget-steps and --demos are required (unless --load DIR follows a saved follower)")
+    if args.say and args.instruction_set != "english":
+        raise ValueError("--say needs --instruction-set english (or --load DIR of a follower trained on it)")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    from goalmap import plots
+    from goalmap.core.io import write_bytes_atomic
+    from goalmap.method.pipeline import follow_task
+    from goalmap.tasks import make_task
+
+    task = make_task(args.task, targets=args.targets, waypoints=args.waypoints,
+                     instruction_set=args.instruction_set, seed=args.seed)
+    # every output is checked before any compute (follow_task checks the memory)
+    check_output_dir(args.save, "--save", follower=True)
+    check_output_file(args.figure, "--figure")
+    from goalmap.plots.animation import ANIMATION_SUFFIXES
+
+    check_output_file(args.video, "--video", suffixes=ANIMATION_SUFFIXES)
+    run = follow_task(task, args.budget_steps, args.demos, seed=args.seed, search=args.search,
+                      progress=not args.quiet)
+    follower, buffer, scores, success = run.follower, run.buffer, run.scores, run.success
+    print(f"{task.name}: {len(buffer)} policies from {buffer.steps} environment steps ({run.seconds['explore']:.1f} s), "
+          f"follower fitted on {len(run.demos)} demonstrations ({run.seconds['fit']:.1f} s), "
+          f"search={follower.config.search}", file=out)
+    rows = []
+    for k in range(task.n_instructions):
+        _, tgt = task.instruction_points([k])
+        rows.append([task.meanings[k], f"({tgt[0, 0]:+.3f}, {tgt[0, 1]:+.3f})", f"{scores[k]:.4f}",
+                     "yes" if success[k] else "no"])
+    print(text_table(["instruction", "target", "score", "success"], rows), file=out)
+    print(f"mean score {scores.mean():.4f}, success {success.mean():.0%} "
+          f"(threshold {task.success_threshold})", file=out)
+    if run.splits is not None:
+        print(text_table(["sentences", "count", "success", "mean score"],
+                         [[k, v["n"], f"{v['success']:.0%}", f"{v['score']:.4f}"] for k, v in run.splits.items()]),
+              file=out)
+        if args.say:
+            _say(follower, task, args.say, args, out)
+
+    if args.save:  # saved before the figure is drawn: a failing figure cannot lose the follower
+        run.save(args.save, budget_steps=args.budget_steps, seed=args.seed)
+        print(f"follower saved in {args.save}", file=out)
+    figure = args.figure or (args.save / "follow.png" if args.save else Path(f"follow-{task.name}.png"))
+    fig = Figure(figsize=(2.4 * min(5, task.n_instructions), 2.6 * int(np.ceil(task.n_instructions / 5))))
+    axes = fig.subplots(int(np.ceil(task.n_instructions / 5)), min(5, task.n_instructions), squeeze=False)
+    plots.draw_followed(axes, task, run.trajectories, scores, demos=run.demos)
+    fig.tight_layout()
+    figure.parent.mkdir(parents=True, exist_ok=True)
+    buf = io.BytesIO()
+    fig.savefig(buf, dpi=120, format=figure.suffix.lstrip(".") or "png")
+    write_bytes_atomic(figure, buf.getvalue())
+    print(f"figure: {figure}", file=out)
+    if args.video:
+        from goalmap.plots.animation import follow_frames, save_animation
+
+        params = follower.policy_for(task.instructions, search=args.search, seed=args.seed)
+        args.video.parent.mkdir(parents=True, exist_ok=True)
+        save_animation(follow_frames(task, params), args.video)
+        print(f"video: {args.video}", file=out)
+    return 0

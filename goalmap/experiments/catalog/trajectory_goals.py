@@ -1,0 +1,233 @@
+"""Experiment T1 (ours, beyond the paper): which goal space maps trajectory instructions to policies best?
+
+On the trajectory tasks the follower's buffer usually holds a successful
+policy for every instruction (the oracle, :func:`goalmap.method.analysis.buffer_scores`,
+finds it) while the follower picks a worse one: the loss is in the mapping
+from instructions to goals. This experiment runs Experiment 1's grid (to
+200k steps) on both trajectory tasks for each variant of that mapping, and
+records the oracle at every budget:
+
+- ``ours``: the task's goal ``(o_mid, o_T)``, CEM then the nearest goal (the default so far);
+- ``ours-latent``: ``Dist_phi`` on the encoder's latent ``h`` (the paper's reading), by enumeration;
+- ``ours-latent-cem``: the same, searched by CEM in the latent box, GSP by the nearest latent;
+- ``ours-points``: 8 points of the trajectory equally spaced in time (a control), by enumeration;
+- ``ours-latent-focus``: ``ours-latent`` on a buffer whose GEP drew 20% of its goals at the
+  demonstrations' goals (concurrent training, paper section 3.1);
+- ``ours-latent-shapefocus`` (added after the first runs, judged by the same rule): ``ours-latent``
+  on a buffer whose GEP perturbed, for half of its candidates, the stored controller whose trajectory
+  is most like a demonstration (8 points equally spaced in time; ``GEPConfig.focus_points``);
+- ``ours-latent-finefocus`` (added after the default was picked, judged by the same rule): the same
+  with a finer local search, ``sigma = 0.03`` for the focused candidates (``GEPConfig.focus_noise``;
+  the others keep 0.1).
+
+The rule that picks the new default, written before the runs: the lowest
+mean score over both trajectory tasks at 100k steps, averaged over the
+seeds; a variant whose score at 200k is worse than at 100k by more than the
+seeds' 95% interval is out; ties (within 0.005) go to the cheaper variant
+(enumeration before CEM, no focus before focus). :func:`pick_default`
+applies it ("worse by more than the interval": the 200k mean exceeds the
+100k mean by more than the half-width of the 100k mean's 95% interval, on
+either task).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from goalmap.experiments.registry import Experiment, register_experiment
+from goalmap.tasks import make_task
+
+#: The variants: method name -> (FollowerConfig fields, GEPConfig fields).
+VARIANTS = {
+    "ours": ({"goal_space": "task", "search": "cem"}, {}),  # the paper's goal space, the library's default before T1
+    "ours-latent": ({"goal_space": "latent", "search": "enumerate"}, {}),
+    "ours-latent-cem": ({"goal_space": "latent", "search": "cem"}, {}),
+    "ours-points": ({"goal_space": "points", "search": "enumerate"}, {}),
+    "ours-latent-focus": ({"goal_space": "latent", "search": "enumerate"}, {"focus_fraction": 0.2}),
+    "ours-latent-shapefocus": ({"goal_space": "latent", "search": "enumerate"},
+                               {"focus_fraction": 0.5, "focus_points": 8}),
+    "ours-latent-finefocus": ({"goal_space": "latent", "search": "enumerate"},
+                              {"focus_fraction": 0.5, "focus_points": 8, "focus_noise": 0.03}),
+}
+
+
+def focused(method: str) -> bool:
+    """Whether the variant ``method``'s GEP is steered towards the demonstrations."""
+    return VARIANTS[method][1].get("focus_fraction", 0.0) > 0
+
+
+@dataclass(frozen=True)
+class TrajectoryGoalsConfig:
+    """T1: score against GEP steps for each goal space, with the oracle."""
+
+    grid: tuple = (1_000, 2_000, 5_000, 10_000, 20_000, 50_000, 100_000, 200_000)
+    """GEP budgets at which every variant is scored."""
+    demos_per_instruction: int = 5
+    """Demonstrations per instruction (observations only)."""
+
+
+def _follower_config(method: str, profile: str):
+    from goalmap.experiments.catalog.fits import follower_config
+
+    fields, _ = VARIANTS[method]
+    return follower_config(profile, **fields)
+
+
+def variant_settings(task_name: str, method: str, profile: str) -> dict:
+    """Every setting of a T1 run (as :func:`goalmap.experiments.catalog.definitions.method_settings`)."""
+    from goalmap.method.exploration import GEPConfig
+
+    task = make_task(task_name)
+    out = {"task": task.identity(),
+           "demonstrator": {**asdict(task.demo_config), **task.environment.demonstrator_settings},
+           "follower": _follower_config(method, profile).resolved(task),
+           "exploration": GEPConfig(**VARIANTS[method][1]).to_dict()}
+    return json.loads(json.dumps(out))
+
+
+def explore_variant(task, method: str, budget_steps: int, demos, seed: int, *, progress: bool = False):
+    """A buffer explored as the variant ``method`` explores: the paper's GEP, or GEP focused towards
+    ``demos`` (by their goals, or by their shapes with ``focus_points``)."""
+    from goalmap.method.exploration import GEPConfig, explore
+
+    gep = GEPConfig(**VARIANTS[method][1])
+    return explore(task, budget_steps, seed=seed, config=gep, focus_goals=gep.focus_of(task, demos), progress=progress)
+
+
+def run_trajectory_goals(task_name: str, method: str, seed: int, profile: str, cfg: TrajectoryGoalsConfig) -> list:
+    """One variant on one trajectory task: fit and follow at every budget, with the oracle beside."""
+    from goalmap.experiments.catalog.curves import follower_curve
+
+    if method not in VARIANTS:
+        raise ValueError(f"method must be one of {tuple(VARIANTS)}, got {method!r}")
+    task = make_task(task_name)
+    demos = task.demonstrate(cfg.demos_per_instruction, seed)
+    buffer = explore_variant(task, method, max(cfg.grid), demos, seed)
+    return follower_curve(task, buffer, demos, cfg.grid, seed, profile, config=_follower_config(method, profile),
+                           extra=oracle_of(task))
+
+
+def oracle_of(task):
+    """``extra(head)`` of a follower curve (``follower_curve``): the best entry of the buffer ``head`` per
+    instruction of ``task``, by the task's metric (``oracle``, ``oracle_success``, ``oracle_scores``)."""
+    from goalmap.method.analysis import buffer_scores
+
+    def oracle(head):
+        best = buffer_scores(task, head).min(axis=1)
+        return {"oracle": float(best.mean()), "oracle_success": float(task.success(best).mean()),
+                "oracle_scores": best.tolist()}
+
+    return oracle
+
+
+TRAJECTORY_GOALS = register_experiment(Experiment(
+    name="trajectory-goals", label="T1", title="Goal spaces on the trajectory tasks", paper="ours",
+    x_label="GEP environment steps",
+    configs={"quick": TrajectoryGoalsConfig(grid=(500, 1_000, 2_000), demos_per_instruction=3),
+             "full": TrajectoryGoalsConfig()},
+    methods=tuple(VARIANTS), runner=run_trajectory_goals, chapter="notebooks/04_following_instructions",
+    tasks=("masspoint-traj", "reacher-traj"), settings=variant_settings, in_report=False,
+))
+
+
+def oracle_curve(records: list) -> dict:
+    """The oracle's mean over seeds at each budget of T1 ``records`` of one task: ``{"x", "mean"}``."""
+    n = min(len(r["curve"]) for r in records)
+    return {"x": np.array([records[0]["curve"][i]["steps"] for i in range(n)], dtype=np.float64),
+            "mean": np.array([np.mean([r["curve"][i]["oracle"] for r in records]) for i in range(n)])}
+
+
+def variant_table(records: list, budgets=(10_000, 100_000, 200_000)) -> list[dict]:
+    """T1 ``records`` summarised: one row per (task, variant) and per task's oracle, at ``budgets``.
+
+    Each row: ``task``, ``method`` (``"oracle"`` for the uniform GEP's
+    buffer), ``n`` seeds, and per budget ``b`` the mean score ``score[b]``,
+    its 95% interval ``interval[b]`` (Student's t over seeds; ``None`` for one
+    seed) and the mean number of successful instructions ``successes[b]``.
+    """
+    from scipy import stats
+
+    def summary(values):
+        v = np.asarray(values, dtype=np.float64)
+        half = stats.t.ppf(0.975, len(v) - 1) * v.std(ddof=1) / np.sqrt(len(v)) if len(v) > 1 else None
+        return float(v.mean()), None if half is None else (float(v.mean() - half), float(v.mean() + half))
+
+    def at(record, b):
+        return next(p for p in record["curve"] if p["steps"] == b)
+
+    rows = []
+    for task in sorted({r["task"] for r in records}):
+        mine = [r for r in records if r["task"] == task]
+        uniform = {r["seed"]: r for r in mine if not focused(r["method"])}
+        groups = [(m, [r for r in mine if r["method"] == m]) for m in VARIANTS]
+        groups.append(("oracle", list(uniform.values())))
+        for method, recs in groups:
+            if not recs:
+                continue
+            key = ("oracle", "oracle_success") if method == "oracle" else ("score", "success")
+            row = {"task": task, "method": method, "n": len(recs), "score": {}, "interval": {}, "successes": {}}
+            for b in budgets:
+                n_instr = len(at(recs[0], b)["scores"])
+                row["score"][b], row["interval"][b] = summary([at(r, b)[key[0]] for r in recs])
+                row["successes"][b] = float(np.mean([at(r, b)[key[1]] for r in recs]) * n_instr)
+            rows.append(row)
+    return rows
+
+
+def variant_markdown(records: list, budgets=(10_000, 100_000, 200_000)) -> str:
+    """:func:`variant_table` as a Markdown table: mean score ± the half-width of its 95% interval, and the
+    mean number of successful instructions."""
+    from goalmap.core.tables import markdown_table
+
+    head = ["task", "goal space", "seeds"] + [f"{b // 1000}k steps" for b in budgets]
+    body = [[f"`{row['task']}`", row["method"], row["n"], *budget_cells(row, budgets)]
+            for row in variant_table(records, budgets)]
+    return markdown_table(head, body)
+
+
+def budget_cells(row: dict, budgets) -> list[str]:
+    """A row's cells per budget, as T1's and T2's tables show them: ``"mean ± half-interval, successes ok"``."""
+    cells = []
+    for b in budgets:
+        iv = row["interval"][b]
+        span = "" if iv is None else f" ± {(iv[1] - iv[0]) / 2:.3f}"
+        cells.append(f"{row['score'][b]:.3f}{span}, {row['successes'][b]:.1f} ok")
+    return cells
+
+
+#: Tie-breaking of :func:`pick_default`: cheaper first (no focus before focus, enumeration before CEM).
+CHEAPER_FIRST = ("ours-latent", "ours-points", "ours", "ours-latent-cem", "ours-latent-focus",
+                 "ours-latent-shapefocus", "ours-latent-finefocus")
+TIE = 0.005
+"""Variants whose mean score is within this of the best are tied."""
+
+
+def pick_default(records: list, *, at: int = 100_000, later: int = 200_000) -> dict:
+    """The rule written before the runs (module docstring), applied to complete T1 ``records``.
+
+    Returns ``{"default", "scores" (variant -> mean over tasks at ``at``), "out" (variants out because
+    they get worse from ``at`` to ``later``), "tied" (variants within :data:`TIE` of the best)}``.
+    """
+    rows = [r for r in variant_table(records, (at, later)) if r["method"] != "oracle"]
+    tasks = sorted({r["task"] for r in rows})
+    scores, out = {}, []
+    for m in VARIANTS:
+        mine = [r for r in rows if r["method"] == m]
+        if len(mine) != len(tasks):
+            continue
+        scores[m] = float(np.mean([r["score"][at] for r in mine]))
+        for r in mine:
+            iv = r["interval"][at]
+            half = 0.0 if iv is None else (iv[1] - iv[0]) / 2
+            if r["score"][later] - r["score"][at] > half:
+                out.append(m)
+                break
+    left = {m: s for m, s in scores.items() if m not in out}
+    if not left:
+        raise ValueError("no variant is left to pick: every one gets worse with more steps")
+    best = min(left.values())
+    tied = [m for m in CHEAPER_FIRST if m in left and left[m] <= best + TIE]
+    return {"default": tied[0], "scores": scores, "out": out, "tied": tied}

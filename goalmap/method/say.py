@@ -1,0 +1,164 @@
+"""Typed sentences: an English follower trained, saved, loaded and asked to follow what one types.
+
+What ``goalmap follow`` does with ``--instruction-set english`` and ``--say``:
+
+- :func:`fit_english`: the follower fitted on the demonstrations labelled
+  with every training sentence of their instruction (as Experiment L1's
+  ``ours-english``, :mod:`goalmap.experiments.catalog.language`);
+- :func:`save_language` / :func:`load_task`: beside a saved follower,
+  ``language.json`` records the English instruction set (encoder,
+  projection, sizes, seed); the task is rebuilt from it (the same sentences,
+  projection and codes: checked against the follower's record of its task);
+- :func:`say`: one typed sentence encoded, mapped to a goal and a buffer
+  entry, rolled out, and scored against the instruction it was meant as when
+  that is known (:meth:`goalmap.language.TaskLanguage.meaning`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from goalmap.core.io import write_bytes_atomic
+
+__all__ = ["LANGUAGE_FILE", "Said", "fit_english", "load_task", "save_language", "say"]
+
+LANGUAGE_FILE = "language.json"
+FORMAT = "goalmap.language/1"
+
+
+def fit_english(task, buffer, demos, *, seed: int = 0, sentences_per_demo: int | None = None, config=None,
+                progress: bool = False):
+    """A follower of ``task`` (English) fitted on ``demos`` labelled with sentences: each demonstration once
+    per training sentence of its instruction (``sentences_per_demo``; default: all of them)."""
+    from goalmap.method.follower import InstructionFollower
+
+    language = _english(task)
+    if sentences_per_demo is None:
+        counts = np.bincount([k for _, k in language.split("train")], minlength=task.n_instructions)
+        sentences_per_demo = int(counts.max())
+    labelled = language.label_demos(demos, per_demo=sentences_per_demo, seed=seed)
+    return InstructionFollower(config, progress=progress).fit(task, buffer, labelled, seed=seed)
+
+
+def _english(task):
+    from goalmap.language import TaskLanguage
+
+    if not isinstance(getattr(task, "language", None), TaskLanguage):
+        raise ValueError(f"task {getattr(task, 'name', task)!r} has no English instruction set (make it with "
+                         f"instruction_set='english')")
+    return task.language
+
+
+def save_language(task, path) -> Path:
+    """Write ``path/language.json``: what rebuilds ``task``'s English instruction set. Returns its path."""
+    spec = task._instruction_set_arg()  # the spec with its seed: the same sentences and codes
+    if not isinstance(spec.encoder, str):
+        raise ValueError("only a named encoder (goalmap.language.ENCODERS) can be saved, not an encoder object")
+    record = {"format": FORMAT, "task": task.name, "spec": dataclasses.asdict(spec)}
+    out = Path(path) / LANGUAGE_FILE
+    write_bytes_atomic(out, json.dumps(record, indent=1, sort_keys=True).encode())
+    return out
+
+
+def load_task(path, follower):
+    """The English task a follower saved in ``path`` follows (from ``language.json`` and its record of the task)."""
+    from goalmap.language import EnglishInstructions, SplitSizes
+    from goalmap.tasks import make_task
+
+    file = Path(path) / LANGUAGE_FILE
+    if not file.is_file():
+        raise ValueError(f"{path} holds a follower without English instructions (no {LANGUAGE_FILE}): train one with "
+                         f"--instruction-set english --save DIR")
+    try:
+        record = json.loads(file.read_text())
+        spec = dict(record["spec"])
+        spec["sizes"] = SplitSizes(**spec["sizes"])
+        spec = EnglishInstructions(**spec)
+    except (json.JSONDecodeError, KeyError, TypeError) as exc:
+        raise ValueError(f"{file} is not a goalmap language record: {exc}") from exc
+    if record.get("format") != FORMAT:
+        raise ValueError(f"{file} has an unknown format {record.get('format')!r}")
+    info = follower.info.get("task") or {}
+    name = record["task"]
+    kwargs = {}
+    if "targets" in info:
+        kwargs["targets"] = info["targets"]
+    if "waypoints" in info and name.endswith("-traj"):
+        kwargs["waypoints"] = info["waypoints"]
+    task = make_task(name, instruction_set=spec, action_space=info.get("action_space", "default"), **kwargs)
+    if info:
+        recorded = dict(info)
+        mine = np.asarray(task.instructions, dtype=np.float64)
+        theirs = np.asarray(recorded.get("instructions", mine), dtype=np.float64)
+        if theirs.shape == mine.shape and np.allclose(theirs, mine, rtol=0, atol=1e-5):
+            recorded["instructions"] = mine.tolist()  # the codes refitted here: equal up to rounding
+        task.check_same(recorded, "this follower")
+    return task
+
+
+@dataclass
+class Said:
+    """What :func:`say` found for one sentence."""
+
+    sentence: str
+    goal: np.ndarray
+    """The goal searched for (CEM's ``g*``, or the chosen entry's goal by enumeration)."""
+    entry: int
+    """The buffer entry whose controller was run."""
+    entry_goal: np.ndarray
+    """That entry's goal."""
+    reached: np.ndarray
+    """The goal the rollout reached (the task's goal of the followed trajectory)."""
+    read_as: int
+    """The instruction whose code lies nearest the sentence's (what the follower understood)."""
+    meant: int | None
+    """The instruction the sentence was meant as, when known."""
+    how: str | None
+    """How that is known: the split holding the sentence, or ``"grammar"``."""
+    score: float | None
+    """The task's metric for ``meant`` (``None`` when unknown)."""
+    success: bool | None
+    trajectory: object = None
+
+
+def say(follower, task, sentence: str, *, search: str | None = None, seed: int = 0) -> Said:
+    """Follow one typed ``sentence`` with ``follower`` on ``task`` (English): see :class:`Said`."""
+    language = _english(task)
+    if not isinstance(sentence, str) or not sentence.strip():
+        raise ValueError(f"sentence must be a non-empty string, got {sentence!r}")
+    code = task.encode_sentences([sentence])
+    sel = follower.select(code, search=search, seed=seed)
+    trajectory = task.rollout(sel.params)
+    ref = np.asarray(task.instructions, dtype=np.float64)
+    read_as = int(np.argmin(((ref - code.astype(np.float64)) ** 2).sum(axis=1)))
+    meant, how = language.meaning(sentence)
+    score = success = None
+    if meant is not None:
+        score = float(task.score(trajectory, np.array([meant]))[0])
+        success = bool(task.success(score))
+    return Said(sentence, sel.goals[0], int(sel.index[0]), follower.space.goals[int(sel.index[0])].copy(),
+                task.goals(trajectory)[0], read_as, meant, how, score, success, trajectory)
+
+
+def describe(task, said: Said) -> list[str]:
+    """The lines ``goalmap follow --say`` prints for ``said``."""
+    def pts(g):
+        return ", ".join(f"{v:+.3f}" for v in np.asarray(g, dtype=np.float64))
+
+    lines = [f"said: {said.sentence!r}",
+             f"  read as: {task.meanings[said.read_as]} (the nearest instruction code)",
+             f"  goal: ({pts(said.goal)}); buffer entry {said.entry} (its goal ({pts(said.entry_goal)})); "
+             f"reached ({pts(said.reached)})"]
+    if said.meant is None:
+        lines.append("  meant as: unknown (not a sentence of the task's splits, and its grammar names no single "
+                     "instruction in it): no score")
+    else:
+        where = "its grammar" if said.how == "grammar" else f"the {said.how} split"
+        lines.append(f"  meant as: {task.meanings[said.meant]} (from {where}); score {said.score:.4f}, success "
+                     f"{'yes' if said.success else 'no'} (threshold {task.success_threshold})")
+    return lines

@@ -1,0 +1,368 @@
+"""Tasks: an environment, an instruction set, a metric, a demonstrator and a batched rollout.
+
+A :class:`Task` is what every other part of goalmap takes: exploration rolls
+out its controllers, the follower and the baselines learn from its
+demonstrations and are scored by its metric (the README). A task's name is
+``<environment>-<kind>``: an arena registered in :mod:`goalmap.envs` and a
+kind of task, ``goal`` (reach a target) or ``traj`` (pass a waypoint, then
+reach a target). What differs between the kinds is in :data:`KIND_SPECS`;
+what differs between arenas is in their records.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import gymnasium as gym
+import numpy as np
+
+from goalmap.core import metrics
+from goalmap.core.checks import check_int
+from goalmap.core.policies import MLPPolicy
+from goalmap.core.timing import phase
+from goalmap.core.trajectories import Demos, Trajectories, pad_after_end
+from goalmap.envs import DemoConfig, get_environment, task_names
+from goalmap.envs.demonstrators import demonstrate
+from goalmap.tasks.kinds import KIND_SPECS, RANDOM_BINARY_DIM, KindSpec, onehot_codes, random_binary_codes  # noqa: F401
+
+INSTRUCTION_SETS = ("onehot", "random-binary", "english")
+
+#: The last demonstrations drawn, by (task identity, count, seed, demonstrator settings): a seeded
+#: draw is the same every time, and the planner of reacher-traj is slow (ours: kept in this process only; the
+#: planner's plans are also kept in a sweep's fit cache, :func:`goalmap.core.fit_cache.arrays`).
+_DEMOS: dict = {}
+_DEMOS_KEPT = 16
+
+def __getattr__(name):
+    if name == "TASK_NAMES":  # the registered tasks, at the time of asking
+        return task_names()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+class Task:
+    """An instruction-following task (see :func:`make_task`)."""
+
+    def __init__(self, name, *, targets=None, waypoints=None, action_space="default",
+                 instruction_set="onehot", seed=None, start_noise: float = 0.0):
+        if not isinstance(name, str) or name not in task_names():
+            raise ValueError(f"name must be one of {task_names()}, got {name!r}")
+        self.name = name
+        self.arena, self.kind = name.split("-")
+        self.environment = get_environment(self.arena)
+        """The arena's record (:class:`goalmap.envs.Environment`)."""
+        self.seed = seed
+        self.action_space = action_space
+        self.env_id = self.environment.env_ids[self.kind]
+        self.env_kwargs = {"targets": targets, "action_space": action_space}
+        if self.kind == "traj":
+            self.env_kwargs["waypoints"] = waypoints
+        elif waypoints is not None:
+            raise ValueError(f"waypoints are only used by trajectory tasks, not {name!r}")
+        if isinstance(start_noise, bool) or not isinstance(start_noise, (int, float)) \
+                or not np.isfinite(start_noise) or start_noise < 0:
+            raise ValueError(f"start_noise must be a finite number >= 0, got {start_noise!r}")
+        if start_noise:
+            self.env_kwargs["start_noise"] = float(start_noise)
+        probe = self.make_env().unwrapped  # validates the layout and the action space
+        self.targets = probe.targets
+        self.waypoints = probe.waypoints
+        self.cfg = probe.cfg
+        self.max_steps = probe.cfg.max_steps
+        self.obs_dim = 2
+        self.act_dim = probe.action_space.shape[0]
+        self.success_threshold = self.environment.success_threshold
+        half = float(probe.observation_space.high[0])
+        spec = KIND_SPECS[self.kind]
+        self.goal_dim = spec.goal_dim
+        self.goal_bounds = (np.full(self.goal_dim, -half), np.full(self.goal_dim, half))
+        self.obs_bounds = (np.full(self.obs_dim, -half), np.full(self.obs_dim, half))
+        """The observation box ``(low, high)``."""
+        self.encoder = spec.encoder
+        """Name of the follower's default trajectory encoder for this task."""
+        self.obs_scale = self.environment.obs_scale
+        self.policy = MLPPolicy(
+            obs_dim=2, act_dim=self.act_dim, act_low=(-1.0,) * self.act_dim,
+            act_high=(1.0,) * self.act_dim, horizon=self.max_steps, obs_scale=self.obs_scale,
+        )
+        # instruction k -> (waypoint index or -1, target index)
+        nt, nw = len(self.targets), len(self.waypoints)
+        if self.kind == "goal":
+            self.instruction_waypoints = np.full(nt, -1)
+            self.instruction_targets = np.arange(nt)
+            self.meanings = [f"reach target {i}" for i in range(nt)]
+        else:
+            self.instruction_waypoints = np.repeat(np.arange(nw), nt)
+            self.instruction_targets = np.tile(np.arange(nt), nw)
+            self.meanings = [f"pass waypoint {j}, then reach target {i}"
+                             for j, i in zip(self.instruction_waypoints, self.instruction_targets)]
+        self.instruction_set = instruction_set
+        self.language = None
+        """The English sentences and their codes (:class:`goalmap.language.TaskLanguage`), or ``None``."""
+        self.instructions = self._codes(instruction_set, seed)
+        self.demo_config: DemoConfig = self.environment.demo_config_for(self.kind)
+
+    # -- instructions -----------------------------------------------------------------
+    @property
+    def n_instructions(self) -> int:
+        return len(self.instruction_targets)
+
+    @property
+    def code_dim(self) -> int:
+        return self.instructions.shape[1]
+
+    def _codes(self, instruction_set, seed) -> np.ndarray:
+        n = self.n_instructions
+        if isinstance(instruction_set, str):
+            if instruction_set == "onehot":
+                return onehot_codes(self.kind, len(self.targets), len(self.waypoints))
+            if instruction_set == "random-binary":
+                return random_binary_codes(n, seed=seed)
+            if instruction_set == "english":
+                from goalmap.language import EnglishInstructions  # the grammar; its encoder is an optional extra
+
+                instruction_set = EnglishInstructions()
+            else:
+                raise ValueError(
+                    f"instruction_set must be one of {INSTRUCTION_SETS}, an EnglishInstructions or an array of codes, "
+                    f"got {instruction_set!r}"
+                )
+        if callable(getattr(instruction_set, "build_language", None)):  # an English instruction set
+            self.language = instruction_set.build_language(self, seed)
+            instruction_set = self.language.codes  # checked as any array of codes
+        try:
+            codes = np.array(instruction_set, dtype=np.float32)
+        except (TypeError, ValueError) as exc:
+            raise TypeError(f"instruction_set must be a name or an array of codes, got {instruction_set!r}") from exc
+        if codes.ndim != 2 or codes.shape[0] != n or codes.shape[1] < 1:
+            raise ValueError(f"instruction_set must have shape ({n}, d): one code per instruction, got {codes.shape}")
+        if not np.all(np.isfinite(codes)):
+            raise ValueError("instruction_set must hold finite codes")
+        if len(np.unique(codes, axis=0)) != n:
+            raise ValueError("instruction_set must hold distinct codes, one per instruction")
+        return codes
+
+    @property
+    def sentences(self) -> list[tuple[str, int]] | None:
+        """The training sentences of an English instruction set, ``[(sentence, instruction_index), ...]``
+        (``None`` for any other instruction set); the held-out splits are in :attr:`sentence_splits`."""
+        return None if self.language is None else self.language.split("train")
+
+    @property
+    def sentence_splits(self) -> dict | None:
+        """Every split of an English instruction set, ``split -> [(sentence, instruction_index), ...]``
+        (``"train"``, ``"paraphrase"``, ``"new-words"`` and, for trajectory tasks, ``"composition"``)."""
+        return None if self.language is None else {k: list(v) for k, v in self.language.splits.items()}
+
+    def encode_sentences(self, sentences) -> np.ndarray:
+        """The codes ``(n, code_dim)`` of ``sentences`` by this task's sentence encoder (English tasks only)."""
+        if self.language is None:
+            raise ValueError(f"task {self.name!r} has no English instruction set: make it with "
+                             f"make_task({self.name!r}, instruction_set='english')")
+        return self.language.encode(sentences)
+
+    def _instruction_set_arg(self):
+        """What rebuilds these instructions: the English spec (same sentences and codes), else the codes."""
+        if self.language is None:
+            return self.instructions
+        return dataclasses.replace(self.language.spec, seed=self.language.seed)
+
+    def with_instructions(self, instruction_set, seed=None) -> "Task":
+        """The same task with another instruction set (experiment E2)."""
+        return Task(self.name, targets=self.targets, waypoints=self._waypoints_arg(),
+                    action_space=self.action_space, instruction_set=instruction_set, seed=seed)
+
+    def with_action_space(self, action_space) -> "Task":
+        """The same task and instructions in another action space (experiment E3)."""
+        return Task(self.name, targets=self.targets, waypoints=self._waypoints_arg(),
+                    action_space=action_space, instruction_set=self._instruction_set_arg(), seed=self.seed)
+
+    def with_start_noise(self, start_noise: float) -> "Task":
+        """The same task and instructions, started with uniform noise of half-width ``start_noise`` on the
+        arena's start (MassPoint: position and heading; Reacher: the joint angles). A rollout of it
+        needs a ``seed`` (the robust evaluation, :mod:`goalmap.experiments.catalog.robustness`)."""
+        return Task(self.name, targets=self.targets, waypoints=self._waypoints_arg(),
+                    action_space=self.action_space, instruction_set=self._instruction_set_arg(), seed=self.seed,
+                    start_noise=start_noise)
+
+    def _waypoints_arg(self):
+        return self.waypoints if self.kind == "traj" else None
+
+    def instruction_points(self, instruction_indices):
+        """``(waypoints, targets)`` positions ``(n, 2)`` for each instruction index (waypoint NaN if none)."""
+        idx = np.asarray(instruction_indices)
+        tgt = self.targets[self.instruction_targets[idx]]
+        if self.kind == "goal":
+            return np.full_like(tgt, np.nan), tgt
+        return self.waypoints[self.instruction_waypoints[idx]], tgt
+
+    # -- environment ------------------------------------------------------------------
+    def make_env(self, **overrides) -> gym.Env:
+        """A new Gymnasium environment of this task."""
+        return gym.make(self.env_id, **{**self.env_kwargs, **overrides})
+
+    @property
+    def param_dim(self) -> int:
+        """Parameters of one controller."""
+        return self.policy.param_dim
+
+    @phase("rollouts")
+    def rollout(self, params, *, seed=None) -> Trajectories:
+        """Roll out every row of ``params`` (``(n, param_dim)``) at once."""
+        params = np.asarray(params, dtype=np.float64)
+        if params.ndim != 2 or params.shape[1] != self.param_dim:
+            raise ValueError(f"params must have shape (n, {self.param_dim}), got {params.shape}")
+        if not np.all(np.isfinite(params)):
+            raise ValueError("params must be finite")
+        if params.size and np.abs(params).max() > np.finfo(np.float32).max:
+            raise ValueError(f"params must fit in float32 (the forward pass runs in float32): |params| reaches "
+                             f"{np.abs(params).max():.3g}")
+        rng = None if seed is None else np.random.default_rng(seed)
+        if len(params) == 0:
+            return Trajectories(np.zeros((0, self.max_steps + 1, 2), np.float32), np.zeros(0, np.int64))
+        obs, lengths = self.environment.rollout(self.cfg, self.targets, self.policy, params, rng)
+        return Trajectories(obs, lengths)
+
+    def rollout_env(self, params, *, seed=None, return_ends: bool = False):
+        """Reference rollout: a plain loop over the Gymnasium environment, one row at a time.
+
+        With ``return_ends``, also how each episode ended, read from the
+        environment's last ``info``: ``"target"`` (a target was touched),
+        ``"wall"`` (a wall was, in an arena that reports ``hit_wall``) or
+        ``"limit"`` (the step limit).
+        """
+        params = np.asarray(params, dtype=np.float64)
+        env = self.make_env()
+        n, T = len(params), self.max_steps
+        obs = np.zeros((n, T + 1, 2), np.float32)
+        lengths = np.zeros(n, np.int64)
+        ends = np.empty(n, dtype=object)
+        for i in range(n):
+            w = self.policy.unpack(params[i : i + 1])
+            o, _ = env.reset(seed=None if seed is None else seed + i)
+            obs[i, 0] = o
+            for t in range(T):
+                a = self.policy.forward(w, o[None], t)[0]
+                o, _, term, trunc, info = env.step(a)
+                obs[i, t + 1] = o
+                if term or trunc:
+                    lengths[i] = t + 1
+                    ends[i] = ("target" if info["touched_target"] >= 0 else
+                               "wall" if info.get("hit_wall", False) else "limit")
+                    break
+        env.close()
+        pad_after_end(obs, lengths)
+        return (Trajectories(obs, lengths), ends.astype(str)) if return_ends else Trajectories(obs, lengths)
+
+    # -- goals and metric -------------------------------------------------------------
+    def goals(self, trajectories: Trajectories) -> np.ndarray:
+        """Behavioural features: ``o_T`` (goal task) or ``(o_mid, o_T)``, ``mid = floor(T / 2)`` (trajectory task)."""
+        final = trajectories.final.astype(np.float64)
+        if self.kind == "goal":
+            return final
+        mid = trajectories.obs[np.arange(len(trajectories)), trajectories.lengths // 2]
+        return np.concatenate([mid.astype(np.float64), final], axis=1)
+
+    def score(self, trajectories: Trajectories, instruction_indices) -> np.ndarray:
+        """The metric of each row for its instruction (lower is better)."""
+        idx = np.asarray(instruction_indices)
+        if idx.size and not np.issubdtype(idx.dtype, np.integer):
+            raise TypeError(f"instruction_indices must be integers, got dtype {idx.dtype}")
+        if idx.shape != (len(trajectories),):
+            raise ValueError(
+                f"instruction_indices must have shape ({len(trajectories)},), got {idx.shape}"
+            )
+        if idx.size and (idx.min() < 0 or idx.max() >= self.n_instructions):
+            raise ValueError(f"instruction_indices must lie in [0, {self.n_instructions}), got {idx}")
+        way, tgt = self.instruction_points(idx)
+        if self.kind == "goal":
+            return metrics.goal_score(trajectories.obs, trajectories.lengths, tgt)
+        return metrics.traj_score(trajectories.obs, trajectories.lengths, way, tgt)
+
+    def success(self, scores) -> np.ndarray:
+        """Whether each score is within the success threshold."""
+        return np.asarray(scores) <= self.success_threshold
+
+    # -- demonstrations ---------------------------------------------------------------
+    @phase("demonstrations")
+    def demonstrate(self, demos_per_instruction: int | None = None, seed: int = 0, *,
+                    config: DemoConfig | None = None, n_per_instruction: int | None = None) -> Demos:
+        """``demos_per_instruction`` scripted demonstrations of every instruction (seeded).
+
+        Rows are laid out instruction by instruction (:mod:`goalmap.envs.demonstrators`).
+        ``n_per_instruction`` is an older name of the same count, still accepted.
+        """
+        if n_per_instruction is not None:
+            if demos_per_instruction is not None:
+                raise TypeError("give demos_per_instruction or n_per_instruction (its older name), not both")
+            demos_per_instruction = n_per_instruction
+        if demos_per_instruction is None:
+            raise TypeError("demonstrate() needs demos_per_instruction")
+        n = check_int(demos_per_instruction, "demos_per_instruction", 1)
+        cfg = config or self.demo_config
+        key = (json.dumps(self.identity(), sort_keys=True), n, int(seed), repr(cfg))
+        if key in _DEMOS:  # the same seeded draw again (a sweep's runs share their demonstrations): a copy
+            d = _DEMOS[key]
+            return Demos(d.obs.copy(), d.lengths.copy(), d.instruction_indices.copy(), d.actions.copy())
+        rng = np.random.default_rng(seed)
+        env = self.make_env()
+        idx = np.repeat(np.arange(self.n_instructions), n)
+        way, tgt = self.instruction_points(idx)
+        rows = [(int(k), None if self.kind == "goal" else way[r], tgt[r]) for r, k in enumerate(idx)]
+        demos = demonstrate(self.environment, env, self.kind, rows, cfg, rng, max_steps=self.max_steps,
+                            act_dim=self.act_dim)
+        env.close()
+        while len(_DEMOS) >= _DEMOS_KEPT:
+            _DEMOS.pop(next(iter(_DEMOS)))
+        _DEMOS[key] = Demos(demos.obs.copy(), demos.lengths.copy(), demos.instruction_indices.copy(),
+                            demos.actions.copy())
+        return demos
+
+    # -- identity -----------------------------------------------------------------------
+    def identity(self) -> dict:
+        """What makes this task this task, JSON-ready: name, layout, action space, physics, instructions.
+
+        Saved followers store it and check it against the task they are asked
+        to follow (:meth:`check_same`); result files hash it into their run id.
+        """
+        from dataclasses import asdict
+
+        return {
+            "name": self.name, "targets": self.targets.tolist(), "waypoints": self.waypoints.tolist(),
+            "action_space": self.action_space, "env": {k: (list(v) if isinstance(v, tuple) else v)
+                                                       for k, v in asdict(self.cfg).items()},
+            "instructions": np.asarray(self.instructions, dtype=np.float64).tolist(),
+            "success_threshold": float(self.success_threshold),
+        }
+
+    def check_same(self, identity: dict, what: str = "this follower") -> "Task":
+        """Raise ``ValueError`` naming the first difference unless :meth:`identity` equals ``identity``."""
+        mine = json.loads(json.dumps(self.identity()))
+        for key in mine:
+            if key not in identity:
+                continue  # an older file that does not record it
+            if mine[key] != identity[key]:
+                raise ValueError(f"task {self.name!r} differs from the one {what} was made for: its {key} is "
+                                 f"{mine[key]!r}, not {identity[key]!r}")
+        return self
+
+    def __repr__(self) -> str:
+        return (f"Task({self.name!r}, instructions={self.n_instructions}x{self.code_dim}, "
+                f"action_space={self.action_space!r}, param_dim={self.param_dim})")
+
+
+def make_task(name, *, targets=None, waypoints=None, action_space="default",
+              instruction_set="onehot", seed=None) -> Task:
+    """Build a :class:`Task` by name: ``masspoint-goal``, ``masspoint-traj``, ``reacher-goal``, ``reacher-traj``.
+
+    ``targets`` / ``waypoints`` override the default layouts; ``action_space``
+    is ``"default"`` or ``"alt"`` (the new action space); ``instruction_set``
+    is ``"onehot"``, ``"random-binary"`` (8-D codes, shuffled assignment,
+    drawn from ``seed``), ``"english"`` (sentences of a grammar drawn from
+    ``seed``, encoded by a sentence encoder: :mod:`goalmap.language`, which
+    needs ``pip install 'goalmap[language]'``; an
+    :class:`goalmap.language.EnglishInstructions` chooses the encoder and the
+    sizes) or an array with one code per instruction.
+    """
+    return Task(name, targets=targets, waypoints=waypoints, action_space=action_space,
+                instruction_set=instruction_set, seed=seed)
