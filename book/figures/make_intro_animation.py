@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 import goalmap
-from goalmap.experiments.catalog.definitions import follower_config
+from goalmap.experiments.catalog.fits import follower_config
 from goalmap.experiments.results import load_results, provenance
 from goalmap.experiments.catalog.trajectory_goals import VARIANTS, explore_variant, pick_default
 from goalmap.core.io import write_json_atomic

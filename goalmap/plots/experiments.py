@@ -269,12 +269,12 @@ def draw_oracle(ax, records):
     for the uniform GEP's buffer (black, dash-dot) and one per focused GEP
     (grey, dotted and dashed), where there are such records.
     """
-    from goalmap.experiments.catalog.trajectory_goals import VARIANTS, oracle_curve
+    from goalmap.experiments.catalog.trajectory_goals import VARIANTS, oracle_curve, variant
 
     groups = {}
     for r in records:
         if r["method"] in VARIANTS:
-            groups.setdefault(json.dumps(VARIANTS[r["method"]][1], sort_keys=True), []).append(r)
+            groups.setdefault(json.dumps(dict(variant(r["method"]).exploration), sort_keys=True), []).append(r)
     styles = iter([dict(color="0.5", ls=":"), dict(color="0.35", ls="--"), dict(color="0.65", ls=(0, (5, 1, 1, 1)))])
     for key, mine in sorted(groups.items(), key=lambda kv: (kv[0] != "{}", kv[0])):
         if key == "{}":

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from goalmap.envs.drawing import ARENA_COLORS, instruction_colors
+from goalmap.method.variants import VARIANTS
 
 __all__ = ["ARENA_COLORS", "METHOD_COLORS", "METHOD_LABELS", "VARIANT_COLORS", "instruction_colors", "method_color", "method_label",
            "save_figure"]
@@ -14,13 +15,9 @@ METHOD_COLORS = {
     "bc": "#2ca02c",  # tab:green
     "random": "#7f7f7f",  # tab:gray
 }
-#: Variants of a method in shades of its colour (the noise levels of ours; 0.1 is ours' default).
-VARIANT_COLORS = {"ours-sigma0.01": "#9ecae1", "ours-sigma0.1": "#1f77b4", "ours-sigma0.5": "#08306b",
-                  # the goal spaces of experiment T1 (goalmap.experiments.catalog.trajectory_goals)
-                  "ours-latent": "#17becf", "ours-latent-cem": "#9467bd", "ours-points": "#8c564b",
-                  "ours-latent-focus": "#e377c2", "ours-latent-shapefocus": "#7b4173",
-                  "ours-latent-finefocus": "#d6616b",
-                  # the cheaper fits of experiment C1 (goalmap.experiments.catalog.cheap_follower)
+#: Variants of a method in shades of its colour, where no record of :mod:`goalmap.method.variants` gives one
+#: (those records, E4's noise levels and T1's goal spaces, carry their own colour and label).
+VARIANT_COLORS = {# the cheaper fits of experiment C1 (goalmap.experiments.catalog.cheap_follower)
                   "ours-warm": "#bcbd22", "ours-warm-short": "#ff9896", "ours-default": "#08306b",
                   "ours-default-warm-short": "#c5b0d5", "ours-default-short": "#98df8a",
                   # PPO with several environments side by side (experiment C2)
@@ -31,10 +28,6 @@ VARIANT_COLORS = {"ours-sigma0.01": "#9ecae1", "ours-sigma0.1": "#1f77b4", "ours
 
 #: One label per method, the same in every figure and table of the book.
 METHOD_LABELS = {"ours": "ours", "ppo": "PPO", "bc": "BC", "random": "random",
-                 "ours-latent": "ours, latent h", "ours-latent-cem": "ours, latent h, CEM",
-                 "ours-points": "ours, 8 points", "ours-latent-focus": "ours, latent h, focused GEP",
-                 "ours-latent-shapefocus": "ours, latent h, GEP focused by shape",
-                 "ours-latent-finefocus": "ours, latent h, GEP focused by shape, finer",
                  "ours-warm": "ours, warm starts", "ours-warm-short": "ours, warm starts, shorter fits",
                  "ours-default": "ours, defaults now (E1's)",
                  "ours-default-warm-short": "ours, defaults now, warm starts, shorter fits",
@@ -47,15 +40,20 @@ METHOD_LABELS = {"ours": "ours", "ppo": "PPO", "bc": "BC", "random": "random",
 
 
 def method_color(method: str):
-    """The colour of a method (:data:`METHOD_COLORS`, :data:`VARIANT_COLORS`; another variant ``ours-...``
-    takes ours')."""
+    """The colour of a method: its variant record's (:mod:`goalmap.method.variants`), else
+    :data:`VARIANT_COLORS` or :data:`METHOD_COLORS`; another variant ``ours-...`` takes ours'."""
+    record = VARIANTS.get(method)
+    if record is not None:
+        return record.color or METHOD_COLORS["ours"]
     return VARIANT_COLORS.get(method) or METHOD_COLORS.get(method.split("-")[0], "#7f7f7f")
 
 
 def method_label(method: str) -> str:
-    """``ours-sigma0.5`` -> ``ours, sigma = 0.5``; ``ppo`` -> ``PPO`` (:data:`METHOD_LABELS`)."""
-    if method.startswith("ours-sigma"):
-        return "ours, $\\sigma$ = " + method.removeprefix("ours-sigma")
+    """The label of a method: its variant record's (``ours-sigma0.5`` -> ``ours, sigma = 0.5``), else
+    :data:`METHOD_LABELS`' (``ppo`` -> ``PPO``), else its name."""
+    record = VARIANTS.get(method)
+    if record is not None:
+        return record.label
     return METHOD_LABELS.get(method, method)
 
 

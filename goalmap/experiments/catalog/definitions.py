@@ -52,6 +52,7 @@ from goalmap.experiments.catalog.settings import (  # noqa: F401  (re-exported: 
     ppo_settings,
 )
 from goalmap.experiments.registry import Experiment, register_experiment
+from goalmap.method.variants import Variant, get_variant, register_variant
 from goalmap.tasks import make_task
 
 METHODS = ("ours", "ppo", "bc")
@@ -180,12 +181,19 @@ def run_action_swap(task_name: str, method: str, seed: int, profile: str, cfg: A
     raise ValueError(f"method must be one of {METHODS}, got {method!r}")
 
 
+#: E4's noise levels as variants of the method (the paper's ablation, section 4.5): ``ours-sigma<value>``.
+SIGMA_COLORS = {0.01: "#9ecae1", 0.1: "#1f77b4", 0.5: "#08306b"}
+SIGMA_VARIANTS = tuple(register_variant(Variant(f"ours-sigma{s}", f"ours, $\\sigma$ = {s}", exploration={"noise": s},
+                                                origin="paper", color=SIGMA_COLORS.get(s))).name
+                       for s in NoiseAblationConfig().sigmas)
+
+
 def run_noise_ablation(task_name: str, method: str, seed: int, profile: str, cfg: NoiseAblationConfig) -> list:
     from goalmap.method.exploration import explore_for
 
-    if not method.startswith("ours-sigma"):
-        raise ValueError(f"method must be ours-sigma<value>, got {method!r}")
-    sigma = float(method.removeprefix("ours-sigma"))
+    if method not in SIGMA_VARIANTS:
+        raise ValueError(f"method must be one of {SIGMA_VARIANTS}, got {method!r}")
+    sigma = get_variant(method).exploration["noise"]
     task = make_task(task_name)
     demos = task.demonstrate(cfg.demos_per_instruction, seed)
     buffer = explore_for(task, max(cfg.grid), demos, noise=sigma, seed=seed)
@@ -228,6 +236,6 @@ NOISE_ABLATION = register_experiment(Experiment(
     x_label="GEP environment steps",
     configs={"quick": NoiseAblationConfig(grid=(500, 1_000, 2_000), demos_per_instruction=3),
              "full": NoiseAblationConfig()},
-    methods=tuple(f"ours-sigma{s}" for s in NoiseAblationConfig().sigmas),
+    methods=SIGMA_VARIANTS,
     runner=run_noise_ablation, chapter="notebooks/09_noise_ablation", settings=method_settings,
 ))

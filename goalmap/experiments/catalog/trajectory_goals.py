@@ -38,25 +38,44 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from goalmap.experiments.registry import Experiment, register_experiment
+from goalmap.method.variants import Variant, register_variant
 from goalmap.tasks import make_task
 
-#: The variants: method name -> (FollowerConfig fields, GEPConfig fields).
-VARIANTS = {
-    "ours": ({"goal_space": "task", "search": "cem"}, {}),  # the paper's goal space, the library's default before T1
-    "ours-latent": ({"goal_space": "latent", "search": "enumerate"}, {}),
-    "ours-latent-cem": ({"goal_space": "latent", "search": "cem"}, {}),
-    "ours-points": ({"goal_space": "points", "search": "enumerate"}, {}),
-    "ours-latent-focus": ({"goal_space": "latent", "search": "enumerate"}, {"focus_fraction": 0.2}),
-    "ours-latent-shapefocus": ({"goal_space": "latent", "search": "enumerate"},
-                               {"focus_fraction": 0.5, "focus_points": 8}),
-    "ours-latent-finefocus": ({"goal_space": "latent", "search": "enumerate"},
-                              {"focus_fraction": 0.5, "focus_points": 8, "focus_noise": 0.03}),
-}
+_LATENT = {"goal_space": "latent", "search": "enumerate"}
+_SHAPE = {"focus_fraction": 0.5, "focus_points": 8}
+
+#: T1's variants, in the order of its table (records: :mod:`goalmap.method.variants`). ``ours`` here is the
+#: paper's goal ``(o_mid, o_T)`` searched by CEM (the library's default before T1), T1's own record; the
+#: others are registered, so that other experiments and the book can name them.
+RECORDS = {v.name: v for v in (
+    Variant("ours", "ours", follower={"goal_space": "task", "search": "cem"}, origin="paper"),
+    register_variant(Variant("ours-latent", "ours, latent h", follower=_LATENT, color="#17becf")),
+    register_variant(Variant("ours-latent-cem", "ours, latent h, CEM", follower={"goal_space": "latent", "search": "cem"},
+                             color="#9467bd")),
+    register_variant(Variant("ours-points", "ours, 8 points", follower={"goal_space": "points", "search": "enumerate"},
+                             color="#8c564b")),
+    register_variant(Variant("ours-latent-focus", "ours, latent h, focused GEP", follower=_LATENT,
+                             exploration={"focus_fraction": 0.2}, color="#e377c2")),
+    register_variant(Variant("ours-latent-shapefocus", "ours, latent h, GEP focused by shape", follower=_LATENT,
+                             exploration=_SHAPE, color="#7b4173")),
+    register_variant(Variant("ours-latent-finefocus", "ours, latent h, GEP focused by shape, finer", follower=_LATENT,
+                             exploration={**_SHAPE, "focus_noise": 0.03}, color="#d6616b")),
+)}
+
+#: T1's methods, in order.
+VARIANTS = tuple(RECORDS)
+
+
+def variant(method: str) -> Variant:
+    """The record of T1's variant ``method``."""
+    if method not in RECORDS:
+        raise ValueError(f"method must be one of {VARIANTS}, got {method!r}")
+    return RECORDS[method]
 
 
 def focused(method: str) -> bool:
     """Whether the variant ``method``'s GEP is steered towards the demonstrations."""
-    return VARIANTS[method][1].get("focus_fraction", 0.0) > 0
+    return variant(method).focused
 
 
 @dataclass(frozen=True)
@@ -72,28 +91,26 @@ class TrajectoryGoalsConfig:
 def _follower_config(method: str, profile: str):
     from goalmap.experiments.catalog.fits import follower_config
 
-    fields, _ = VARIANTS[method]
-    return follower_config(profile, **fields)
+    return follower_config(profile, **variant(method).follower)
 
 
 def variant_settings(task_name: str, method: str, profile: str) -> dict:
     """Every setting of a T1 run (as :func:`goalmap.experiments.catalog.definitions.method_settings`)."""
-    from goalmap.method.exploration import GEPConfig
 
     task = make_task(task_name)
     out = {"task": task.identity(),
            "demonstrator": {**asdict(task.demo_config), **task.environment.demonstrator_settings},
            "follower": _follower_config(method, profile).resolved(task),
-           "exploration": GEPConfig(**VARIANTS[method][1]).to_dict()}
+           "exploration": variant(method).gep_config().to_dict()}
     return json.loads(json.dumps(out))
 
 
 def explore_variant(task, method: str, budget_steps: int, demos, seed: int, *, progress: bool = False):
     """A buffer explored as the variant ``method`` explores: the paper's GEP, or GEP focused towards
     ``demos`` (by their goals, or by their shapes with ``focus_points``)."""
-    from goalmap.method.exploration import GEPConfig, explore
+    from goalmap.method.exploration import explore
 
-    gep = GEPConfig(**VARIANTS[method][1])
+    gep = variant(method).gep_config()
     return explore(task, budget_steps, seed=seed, config=gep, focus_goals=gep.focus_of(task, demos), progress=progress)
 
 
@@ -101,8 +118,7 @@ def run_trajectory_goals(task_name: str, method: str, seed: int, profile: str, c
     """One variant on one trajectory task: fit and follow at every budget, with the oracle beside."""
     from goalmap.experiments.catalog.curves import follower_curve
 
-    if method not in VARIANTS:
-        raise ValueError(f"method must be one of {tuple(VARIANTS)}, got {method!r}")
+    variant(method)  # a clear error for another method
     task = make_task(task_name)
     demos = task.demonstrate(cfg.demos_per_instruction, seed)
     buffer = explore_variant(task, method, max(cfg.grid), demos, seed)
