@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 
 import goalmap
-from goalmap.experiments.catalog.fits import follower_config
-from goalmap.experiments.results import load_results, provenance
-from goalmap.experiments.catalog.trajectory_goals import VARIANTS, explore_variant, pick_default
 from goalmap.core.io import write_json_atomic
+from goalmap.experiments.catalog.fits import follower_config
+from goalmap.experiments.catalog.trajectory_goals import explore_variant, pick_default, variant
+from goalmap.experiments.results import load_results, provenance
 from goalmap.plots.animation import follow_frames, save_animation
 
 HERE = Path(__file__).resolve().parent
@@ -27,7 +27,7 @@ STEPS, DEMOS, SEED, SHOWN = 100_000, 5, 0, [0, 1, 2, 3, 4]
 
 def main() -> None:
     picked = pick_default(load_results(HERE.parents[1] / "results", "trajectory-goals"))["default"]
-    fields, _ = VARIANTS[picked]
+    fields = variant(picked).follower
     rows, record = [], {"variant": picked, "gep_steps": STEPS, "demos_per_instruction": DEMOS, "seed": SEED,
                         "instructions": SHOWN, "tasks": {}}
     for name in ("masspoint-traj", "reacher-traj"):
