@@ -132,6 +132,9 @@ def _check_demos(task: Task, demos) -> Demos:
 class BCFollower:
     """A behaviour-cloned policy. ``loss_curve``: the mean training loss of each epoch."""
 
+    learns_from = "actions"  # the follower protocol (goalmap.method.protocol)
+    warm_starts = False
+
     def __init__(self, net: nn.Sequential, config: BCConfig, spec: dict, loss_curve: list):
         self.net = net
         self.config = config
@@ -172,9 +175,20 @@ class BCFollower:
         """The followed trajectories, one per instruction of ``task``."""
         return rollout_instructions(self._check(task), self.act)
 
-    def evaluate(self, task: Task) -> np.ndarray:
-        """Per-instruction scores ``(n_instructions,)``: one episode each, ``task.score``."""
+    def evaluate(self, task: Task, *, seed: int = 0) -> np.ndarray:
+        """Per-instruction scores ``(n_instructions,)``: one episode each, ``task.score`` (``seed`` is unused:
+        the policy and the start are deterministic; it is the follower protocol's)."""
         return evaluate(self._check(task), self.act)
+
+    def follow(self, task: Task, *, seed: int = 0) -> tuple[np.ndarray, Trajectories]:
+        """``(scores, trajectories)``: every instruction of ``task`` followed once (:meth:`evaluate`'s scores)."""
+        traj = self.rollout(task)
+        return task.score(traj, np.arange(task.n_instructions)), traj
+
+    @classmethod
+    def fit(cls, task: Task, demos: Demos, **options) -> "BCFollower":
+        """BC cloned from ``demos`` of ``task`` (:func:`train`, its options)."""
+        return train(task, demos, **options)
 
     def follow_codes(self, task: Task, codes, instruction_indices) -> tuple[np.ndarray, Trajectories]:
         """One episode per code ``(m, code_dim)`` (a typed sentence's, say), meant as ``instruction_indices``
@@ -183,8 +197,8 @@ class BCFollower:
         traj = rollout_instructions(self._check(task), self.act, idx, codes=codes)
         return task.score(traj, idx), traj
 
-    def save(self, path) -> None:
-        """Write ``path/``: ``weights.pt`` (a torch state dict) and ``bc.json``, each atomically."""
+    def save(self, path) -> Path:
+        """Write ``path/``: ``weights.pt`` (a torch state dict) and ``bc.json``, each atomically; returns it."""
         path = Path(path)
         path.mkdir(parents=True, exist_ok=True)
         buf = io.BytesIO()
@@ -193,10 +207,12 @@ class BCFollower:
         meta = {"format": "goalmap.baselines.bc/1", "config": self.config.to_dict(), "spec": self.spec,
                 "loss_curve": self.loss_curve, "files": file_digests(path, ["weights.pt"])}
         write_bytes_atomic(path / "bc.json", json.dumps(meta, indent=1).encode())
+        return path
 
     @classmethod
-    def load(cls, path) -> "BCFollower":
-        """Read a follower written by :meth:`save` (the state dict with ``weights_only=True``)."""
+    def load(cls, path, task: Task | None = None) -> "BCFollower":
+        """Read a follower written by :meth:`save` (the state dict with ``weights_only=True``); with ``task``,
+        checked to fit it."""
         path = Path(path)
         meta_path, w_path = path / "bc.json", path / "weights.pt"
         for p in (meta_path, w_path):
@@ -219,7 +235,10 @@ class BCFollower:
             raise ValueError(f"{w_path} does not hold the weights of this network: {exc}") from exc
         if not all(bool(torch.isfinite(p).all()) for p in net.parameters()):
             raise ValueError(f"{w_path} is corrupted: its weights are not finite")
-        return cls(net, config, spec, loss_curve)
+        follower = cls(net, config, spec, loss_curve)
+        if task is not None:
+            follower._check(task)
+        return follower
 
 
 @phase("BC fit")

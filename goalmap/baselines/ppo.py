@@ -171,6 +171,9 @@ class PPOFollower:
     ``spec`` the task it was trained on and the sizes of its spaces.
     """
 
+    learns_from = "rewards"  # the follower protocol (goalmap.method.protocol)
+    warm_starts = True  # train(init=...)
+
     def __init__(self, model: PPO, config: PPOConfig, spec: dict, normalization: Normalization | None,
                  curve: list):
         self.model = model
@@ -193,17 +196,29 @@ class PPOFollower:
         with torch_threads(self.config.torch_threads):  # as in training: the same numbers on any machine
             return rollout_instructions(task, self.act, code_dim=self.spec["code_dim"])
 
-    def evaluate(self, task: Task) -> np.ndarray:
+    def evaluate(self, task: Task, *, seed: int = 0) -> np.ndarray:
         """Per-instruction scores ``(n_instructions,)``: one deterministic episode each, ``task.score``.
 
         Run with the config's torch threads, as the learning curve's evaluations are (a policy's matrix
-        products can round differently on another number of threads)."""
+        products can round differently on another number of threads). ``seed`` is unused (the policy and
+        the start are deterministic): it is the follower protocol's (:mod:`goalmap.method.protocol`)."""
         _check_fits(task, self.spec, "trained on")
         with torch_threads(self.config.torch_threads):
             return evaluate(task, self.act, code_dim=self.spec["code_dim"])
 
-    def save(self, path) -> None:
-        """Write the directory ``path``: ``model.zip`` (SB3's own), ``vecnormalize.npz`` (if any), ``ppo.json``.
+    def follow(self, task: Task, *, seed: int = 0) -> tuple[np.ndarray, Trajectories]:
+        """``(scores, trajectories)``: every instruction of ``task`` followed once (:meth:`evaluate`'s scores)."""
+        traj = self.rollout(task)
+        return task.score(traj, np.arange(task.n_instructions)), traj
+
+    @classmethod
+    def fit(cls, task: Task, budget_steps: int, **options) -> "PPOFollower":
+        """PPO trained on ``task`` for ``budget_steps`` environment steps (:func:`train`, its options)."""
+        return train(task, budget_steps, **options)
+
+    def save(self, path) -> Path:
+        """Write the directory ``path``: ``model.zip`` (SB3's own), ``vecnormalize.npz`` (if any), ``ppo.json``
+        (returns ``path``).
 
         Each file is written atomically; :meth:`load` never unpickles anything.
         """
@@ -218,10 +233,12 @@ class PPOFollower:
         meta = {"format": FORMAT, "config": self.config.to_dict(), "spec": self.spec, "curve": self.curve,
                 "files": file_digests(path, names)}
         write_bytes_atomic(path / "ppo.json", json.dumps(meta, indent=1).encode())
+        return path
 
     @classmethod
-    def load(cls, path, task: Task) -> "PPOFollower":
-        """Read a follower written by :meth:`save`; ``task`` must fit its spaces.
+    def load(cls, path, task: Task | None = None) -> "PPOFollower":
+        """Read a follower written by :meth:`save`; ``task`` must fit its spaces (default: the task of its
+        name, in its action space).
 
         The model's parameters are read from SB3's zip with
         ``set_parameters`` (state dicts, ``weights_only=True``), into a model
@@ -242,6 +259,10 @@ class PPOFollower:
             raise ValueError(f"{meta_path} is not a saved PPO follower: {exc}") from exc
         if meta.get("format") != FORMAT:
             raise ValueError(f"{meta_path} has an unknown format {meta.get('format')!r}")
+        if task is None:
+            from goalmap.tasks import make_task
+
+            task = make_task(spec["task"], action_space=spec.get("action_space", "default"))
         _check_fits(task, spec, "saved from")
         check_digests(path, meta.get("files") or {})
         zip_path = path / "model.zip"

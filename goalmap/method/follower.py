@@ -70,6 +70,9 @@ class InstructionFollower:
     ``follower.evaluate(task)`` the score of every instruction of ``task``.
     """
 
+    learns_from = "observations"  # the follower protocol (goalmap.method.protocol)
+    warm_starts = True  # fit(warm_start=...)
+
     def __init__(self, config: FollowerConfig | None = None, *, progress: bool = False):
         config = FollowerConfig() if config is None else config
         if not isinstance(config, FollowerConfig):
@@ -349,12 +352,14 @@ class InstructionFollower:
                               config=self.config, info=self.info)
 
     @classmethod
-    def load(cls, path, *, progress: bool = False) -> "InstructionFollower":
+    def load(cls, path, task=None, *, progress: bool = False) -> "InstructionFollower":
         """Read a follower written by :meth:`save` (:func:`goalmap.method.saved.read_follower`).
 
         ``FileNotFoundError`` for a missing directory or file, ``ValueError``
         for a truncated, corrupted or mismatched one: a file whose sha256 is
-        not the one recorded, or weights that are not finite.
+        not the one recorded, or weights that are not finite. With ``task``,
+        also ``ValueError`` unless it is the task the follower was fitted on
+        (its name, layout, physics and instructions).
         """
         parts = read_follower(path)
         follower = cls(parts.config, progress=progress)
@@ -366,6 +371,10 @@ class InstructionFollower:
                 or follower.buffer.param_dim != info.get("param_dim")
                 or len(follower.buffer) != info.get("buffer_entries")):
             raise ValueError(f"{path}: buffer.npz does not match follower.json (goal_dim, param_dim or entries)")
+        if task is not None:
+            if task.name != info.get("task_name"):
+                raise ValueError(f"{path} holds a follower of {info.get('task_name')!r}, not of {task.name!r}")
+            task.check_same(info.get("task") or {}, f"the follower in {path}")
         return follower
 
     def __repr__(self) -> str:
