@@ -1,7 +1,9 @@
-"""goalmap extended from the outside: a new environment, a new encoder and a new experiment.
+"""goalmap extended from the outside: a new environment, a new encoder, a new demonstrator, a new variant of
+the method and a new experiment.
 
-All three are defined in this file and registered through the public API
+All five are defined in this file and registered through the public API
 (``goalmap.register_environment``, ``goalmap.register_encoder``,
+``goalmap.envs.demonstrators.register_demonstrator``, ``goalmap.method.variants.register_variant``,
 ``goalmap.experiments.register_experiment``); nothing under ``goalmap/`` knows
 them. The test then runs the whole pipeline with them: explore, fit, follow,
 save and load, draw, and a quick experiment through the sweep runner.
@@ -19,6 +21,7 @@ import goalmap
 from goalmap import plots
 from goalmap.core.trajectories import pad_after_end
 from goalmap.envs import Budgets, DemoConfig, Environment, unregister_environment
+from goalmap.envs.demonstrators import Demonstrator, register_demonstrator, unregister_demonstrator
 from goalmap.experiments import (
     Experiment,
     load_results,
@@ -29,6 +32,7 @@ from goalmap.experiments import (
 )
 from goalmap.method.distance import DistanceConfig
 from goalmap.method.encoders import unregister_encoder
+from goalmap.method.variants import Variant, get_variant, register_variant, unregister_variant
 
 # -- a toy environment: a point that moves by its action, in a square, for 20 steps ------------
 
@@ -155,6 +159,18 @@ class MeanPositionEncoder:
         return cls()
 
 
+# -- a toy demonstrator: one that overshoots, and a toy variant: ours searching by enumeration ---
+
+def overshooting_demonstrator(env, kind, waypoint, target):
+    """Steers at the aim as the slider's own does, but aims 20% beyond it (a clumsy person)."""
+    return lambda env, aim, t: np.clip(1.2 * (aim - env.pos[0]) / env.cfg.step_size, -1.0, 1.0)
+
+
+CLUMSY = Demonstrator(name="slider-clumsy", arena="slider", steer=overshooting_demonstrator,
+                      config=DemoConfig(action_noise=0.1, waypoint_jitter=0.0), settings={"gain": 1.2})
+ENUMERATE = Variant(name="ours-enumerate", label="ours, by enumeration", follower={"search": "enumerate"})
+
+
 # -- a toy experiment: ours against the exploration budget -------------------------------------
 
 #: The toy encoder, and a shorter training of Dist_phi (the toy is easy).
@@ -165,25 +181,35 @@ CONFIG = goalmap.FollowerConfig(encoder="mean-and-final", distance=DistanceConfi
 class BudgetConfig:
     grid: tuple = (500, 1_500, 3_000)
     demos_per_instruction: int = 3
+    demonstrator: str | None = None
 
 
 def run_budget(task_name, method, seed, profile, cfg):
-    task = goalmap.make_task(task_name)
+    task = goalmap.make_task(task_name, demonstrator=cfg.demonstrator)
     buffer = goalmap.explore(task, max(cfg.grid), seed=seed)
     demos = task.demonstrate(cfg.demos_per_instruction, seed)
+    config = CONFIG if method == "ours" else get_variant(method).follower_config(CONFIG)  # the record, not the name
     out = []
     for b in cfg.grid:
-        follower = goalmap.InstructionFollower(CONFIG)
+        follower = goalmap.InstructionFollower(config)
         scores = follower.fit(task, buffer.head(b), demos, seed=seed).evaluate(task, seed=seed)
         out.append({"steps": b, "score": float(scores.mean()), "success": float(task.success(scores).mean()),
                     "scores": scores.tolist()})
     return out
 
 
+def budget_settings(task_name, method, profile):
+    task = goalmap.make_task(task_name, demonstrator=BUDGET.config(profile).demonstrator)
+    return {"demonstrator": task.demonstrator_identity, "follower": dict(get_variant(method).follower)
+            if method != "ours" else {}}
+
+
 BUDGET = Experiment(
     name="slider-budget", label="X1", title="Slider: score against exploration", paper="not in the paper",
-    x_label="GEP environment steps", configs={"quick": BudgetConfig(), "full": BudgetConfig()},
-    methods=("ours",), runner=run_budget, chapter="notebooks/none", tasks=("slider-goal",),
+    x_label="GEP environment steps", configs={"quick": BudgetConfig(demonstrator="slider-clumsy"),
+                                              "full": BudgetConfig()},
+    methods=("ours", "ours-enumerate"), runner=run_budget, chapter="notebooks/none", tasks=("slider-goal",),
+    settings=budget_settings,
 )
 
 
@@ -191,9 +217,13 @@ BUDGET = Experiment(
 def registered():
     goalmap.register_environment(SLIDER)
     goalmap.register_encoder(MeanPositionEncoder)
+    register_demonstrator(CLUMSY)
+    register_variant(ENUMERATE)
     register_experiment(BUDGET)
     yield
     unregister_experiment("slider-budget")
+    unregister_variant("ours-enumerate")
+    unregister_demonstrator("slider-clumsy")
     unregister_encoder("mean-and-final")
     unregister_environment("slider")
 
@@ -232,15 +262,29 @@ def test_a_new_environment_is_drawn(registered):
     assert any(p.get_gid() == "wall" for p in ax.patches)
 
 
-def test_a_new_experiment_runs_and_is_drawn(registered, tmp_path):
+def test_a_new_demonstrator_demonstrates(registered):
+    own, clumsy = goalmap.make_task("slider-goal"), goalmap.make_task("slider-goal", demonstrator="slider-clumsy")
+    assert clumsy.demonstrator is CLUMSY and own.demonstrator.name == "slider"
+    assert clumsy.demonstrator_identity["name"] == "slider-clumsy" and "name" not in own.demonstrator_identity
+    a, b = own.demonstrate(2, seed=0), clumsy.demonstrate(2, seed=0)
+    assert not np.array_equal(a.actions, b.actions)  # another steering law, the same seed
+    assert clumsy.success(clumsy.score(b, b.instruction_indices)).all()  # and it still reaches the targets
+    with pytest.raises(ValueError, match="demonstrator"):
+        goalmap.make_task("masspoint-goal", demonstrator="slider-clumsy")  # it demonstrates in another arena
+
+
+def test_a_new_experiment_runs_with_the_new_variant_and_demonstrator_and_is_drawn(registered, tmp_path):
     paths = run_experiment("slider-budget", "quick", seeds=[0, 1], jobs=1, results_dir=tmp_path, progress=False)
-    assert len(paths) == 2 and all(p.exists() for p in paths)
+    assert len(paths) == 4 and all(p.exists() for p in paths)
     records = load_results(tmp_path, "slider-budget")
+    assert {r["method"] for r in records} == {"ours", "ours-enumerate"}
+    assert all(r["settings"]["demonstrator"]["name"] == "slider-clumsy" for r in records)
     assert [p["steps"] for p in records[0]["curve"]] == [500, 1_500, 3_000]
     assert all(r["curve"][-1]["success"] >= 2 / 3 for r in records)  # with the whole budget, it follows
     fig = plots.figure_experiment(records, "slider-budget", thresholds())
     assert "Slider: score against exploration (X1, not in the paper)" in fig.get_suptitle()
     assert len([ax for ax in fig.axes if ax.get_visible() and ax.axison]) == 1
+    assert "ours, by enumeration (n=2)" in [t.get_text() for t in fig.legends[0].get_texts()]  # the record's label
 
 
 def test_unregistered_names_are_clear_errors():

@@ -10,16 +10,109 @@ cloning baseline may use; the method of the paper sees only the observations.
 
 Every constant here is ours (the book, chapter 1); how imperfect a
 demonstrator is lives in :class:`goalmap.envs.DemoConfig`.
+
+A demonstrator is a record (:class:`Demonstrator`): its steering law, its
+imperfection and its constants. Each arena's own is made from its record
+(:meth:`Demonstrator.of`) and found under the arena's name; others, for the
+same arenas, are registered with :func:`register_demonstrator` and chosen
+with ``make_task(..., demonstrator=NAME)``.
 """
 
 from __future__ import annotations
 
+from dataclasses import asdict, dataclass, field
+from typing import Callable
+
 import numpy as np
 
 from goalmap.core.trajectories import Demos, pad_after_end
-from goalmap.envs import DemoConfig, Environment
+from goalmap.envs import DemoConfig, Environment, environment_names, get_environment
 
-__all__ = ["DemoConfig", "demonstrate", "demonstrate_one"]
+__all__ = ["DemoConfig", "Demonstrator", "demonstrate", "demonstrate_one", "demonstrator_names", "get_demonstrator",
+           "register_demonstrator", "unregister_demonstrator"]
+
+
+@dataclass(frozen=True)
+class Demonstrator:
+    """A scripted demonstrator of one arena (see the module docstring)."""
+
+    name: str
+    """Its name (an arena's own demonstrator is named after the arena)."""
+    arena: str
+    """The arena it demonstrates in (an environment's name)."""
+    steer: Callable
+    """``steer(env, kind, waypoint, target) -> act``, with ``act(env, aim, t) -> action``: how it steers in the
+    unwrapped ``env`` towards ``aim`` at step ``t`` (an arena's :attr:`~goalmap.envs.Environment.demonstrator`)."""
+    config: DemoConfig | dict
+    """How imperfect it is: one :class:`DemoConfig`, or one per kind of task."""
+    settings: dict = field(default_factory=dict)
+    """Its constants beyond :attr:`config`, JSON-ready: recorded with every result (a run's id changes with them)."""
+    description: str = ""
+    """One line: what it does."""
+
+    def __post_init__(self):
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"a demonstrator needs a name, got {self.name!r}")
+        if not callable(self.steer):
+            raise TypeError(f"steer of demonstrator {self.name!r} must be callable")
+        configs = self.config.values() if isinstance(self.config, dict) else [self.config]
+        if not all(isinstance(c, DemoConfig) for c in configs):
+            raise TypeError(f"config of demonstrator {self.name!r} must be a DemoConfig or a dict of them per kind")
+
+    @classmethod
+    def of(cls, environment: Environment) -> "Demonstrator":
+        """The arena's own demonstrator, from its record."""
+        return cls(name=environment.name, arena=environment.name, steer=environment.demonstrator,
+                   config=environment.demo_config, settings=dict(environment.demonstrator_settings))
+
+    def config_for(self, kind: str) -> DemoConfig:
+        """Its imperfection on tasks of ``kind``."""
+        return self.config[kind] if isinstance(self.config, dict) else self.config
+
+    def identity(self, kind: str) -> dict:
+        """What a run records of it on tasks of ``kind`` (an arena's own: its config and settings; another
+        also its name)."""
+        own = {} if self.name == self.arena else {"name": self.name}
+        return {**asdict(self.config_for(kind)), **self.settings, **own}
+
+
+_REGISTRY: dict[str, Demonstrator] = {}
+
+
+def register_demonstrator(demonstrator: Demonstrator, *, replace: bool = False) -> Demonstrator:
+    """Add a demonstrator of a registered arena; returns it. Its name may not be an arena's (each arena's
+    own demonstrator has that name)."""
+    if not isinstance(demonstrator, Demonstrator):
+        raise TypeError(f"demonstrator must be a Demonstrator, got {type(demonstrator).__name__}")
+    get_environment(demonstrator.arena)  # a clear error for an unknown arena
+    if demonstrator.name in environment_names():
+        raise ValueError(f"{demonstrator.name!r} is an arena's name: its own demonstrator has it")
+    if demonstrator.name in _REGISTRY and _REGISTRY[demonstrator.name] is not demonstrator and not replace:
+        raise ValueError(f"a demonstrator named {demonstrator.name!r} is already registered")
+    _REGISTRY[demonstrator.name] = demonstrator
+    return demonstrator
+
+
+def unregister_demonstrator(name: str) -> Demonstrator:
+    """Remove the registered demonstrator ``name``; returns its record."""
+    if name not in _REGISTRY:
+        raise ValueError(f"no registered demonstrator {name!r} (registered: {tuple(_REGISTRY)})")
+    return _REGISTRY.pop(name)
+
+
+def get_demonstrator(name: str) -> Demonstrator:
+    """The demonstrator ``name``: a registered one, or an arena's own (named after the arena)."""
+    if name in _REGISTRY:
+        return _REGISTRY[name]
+    if name in environment_names():
+        return Demonstrator.of(get_environment(name))
+    raise ValueError(f"demonstrator must be one of {demonstrator_names()}, got {name!r}")
+
+
+def demonstrator_names(arena: str | None = None) -> tuple:
+    """Every demonstrator's name (of ``arena`` only, if given): the arenas' own, then the registered ones."""
+    names = [*environment_names(), *_REGISTRY]
+    return tuple(n for n in names if arena is None or get_demonstrator(n).arena == arena)
 
 
 def demonstrate_one(env, act, aims: list[np.ndarray], cfg: DemoConfig, rng, seed: int):
@@ -46,13 +139,15 @@ def demonstrate_one(env, act, aims: list[np.ndarray], cfg: DemoConfig, rng, seed
     return np.asarray(observations, dtype=np.float32), np.asarray(actions, dtype=np.float32)
 
 
-def demonstrate(environment: Environment, env, kind: str, instructions, cfg: DemoConfig, rng,
+def demonstrate(demonstrator: Demonstrator | Environment, env, kind: str, instructions, cfg: DemoConfig, rng,
                 *, max_steps: int, act_dim: int) -> Demos:
-    """Demonstrations of ``instructions``, a list of ``(index, waypoint or None, target)``.
+    """Demonstrations of ``instructions``, a list of ``(index, waypoint or None, target)``, by ``demonstrator``
+    (a :class:`Demonstrator`, or an arena's record for its own).
 
-    ``env`` is a Gymnasium environment of the arena ``environment`` for tasks
+    ``env`` is a Gymnasium environment of the demonstrator's arena for tasks
     of ``kind``; every random draw comes from ``rng``, in row order.
     """
+    steer = demonstrator.steer if isinstance(demonstrator, Demonstrator) else demonstrator.demonstrator
     n, T = len(instructions), max_steps
     obs = np.zeros((n, T + 1, 2), np.float32)
     actions = np.zeros((n, T, act_dim), np.float32)
@@ -62,7 +157,7 @@ def demonstrate(environment: Environment, env, kind: str, instructions, cfg: Dem
         aims = [tgt + rng.uniform(-cfg.target_jitter, cfg.target_jitter, 2)]
         if way is not None:
             aims.insert(0, way + rng.uniform(-cfg.waypoint_jitter, cfg.waypoint_jitter, 2))
-        act = environment.demonstrator(env.unwrapped, kind, way, tgt)
+        act = steer(env.unwrapped, kind, way, tgt)
         o, a = demonstrate_one(env, act, aims, cfg, rng, seed=int(rng.integers(2**31)))
         L = len(a)
         obs[row, : L + 1], actions[row, :L], lengths[row] = o, a, L

@@ -23,7 +23,7 @@ from goalmap.core.policies import MLPPolicy
 from goalmap.core.timing import phase
 from goalmap.core.trajectories import Demos, Trajectories, pad_after_end
 from goalmap.envs import DemoConfig, get_environment, task_names
-from goalmap.envs.demonstrators import demonstrate
+from goalmap.envs.demonstrators import demonstrate, get_demonstrator
 from goalmap.tasks.kinds import KIND_SPECS, RANDOM_BINARY_DIM, KindSpec, onehot_codes, random_binary_codes  # noqa: F401
 
 INSTRUCTION_SETS = ("onehot", "random-binary", "english")
@@ -44,7 +44,7 @@ class Task:
     """An instruction-following task (see :func:`make_task`)."""
 
     def __init__(self, name, *, targets=None, waypoints=None, action_space="default",
-                 instruction_set="onehot", seed=None, start_noise: float = 0.0):
+                 instruction_set="onehot", seed=None, start_noise: float = 0.0, demonstrator: str | None = None):
         if not isinstance(name, str) or name not in task_names():
             raise ValueError(f"name must be one of {task_names()}, got {name!r}")
         self.name = name
@@ -100,7 +100,17 @@ class Task:
         self.language = None
         """The English sentences and their codes (:class:`goalmap.language.TaskLanguage`), or ``None``."""
         self.instructions = self._codes(instruction_set, seed)
-        self.demo_config: DemoConfig = self.environment.demo_config_for(self.kind)
+        self.demonstrator = get_demonstrator(self.arena if demonstrator is None else demonstrator)
+        """Who demonstrates its instructions (:class:`goalmap.envs.demonstrators.Demonstrator`; default the arena's own)."""
+        if self.demonstrator.arena != self.arena:
+            raise ValueError(f"demonstrator {self.demonstrator.name!r} demonstrates in {self.demonstrator.arena!r}, "
+                             f"not in {self.arena!r}")
+        self.demo_config: DemoConfig = self.demonstrator.config_for(self.kind)
+
+    @property
+    def demonstrator_identity(self) -> dict:
+        """What a run records of the demonstrator (its imperfection and constants; its name if not the arena's)."""
+        return self.demonstrator.identity(self.kind)
 
     # -- instructions -----------------------------------------------------------------
     @property
@@ -170,12 +180,14 @@ class Task:
     def with_instructions(self, instruction_set, seed=None) -> "Task":
         """The same task with another instruction set (experiment E2)."""
         return Task(self.name, targets=self.targets, waypoints=self._waypoints_arg(),
-                    action_space=self.action_space, instruction_set=instruction_set, seed=seed)
+                    action_space=self.action_space, instruction_set=instruction_set, seed=seed,
+                    demonstrator=self.demonstrator.name)
 
     def with_action_space(self, action_space) -> "Task":
         """The same task and instructions in another action space (experiment E3)."""
         return Task(self.name, targets=self.targets, waypoints=self._waypoints_arg(),
-                    action_space=action_space, instruction_set=self._instruction_set_arg(), seed=self.seed)
+                    action_space=action_space, instruction_set=self._instruction_set_arg(), seed=self.seed,
+                    demonstrator=self.demonstrator.name)
 
     def with_start_noise(self, start_noise: float) -> "Task":
         """The same task and instructions, started with uniform noise of half-width ``start_noise`` on the
@@ -183,7 +195,7 @@ class Task:
         needs a ``seed`` (the robust evaluation, :mod:`goalmap.experiments.catalog.robustness`)."""
         return Task(self.name, targets=self.targets, waypoints=self._waypoints_arg(),
                     action_space=self.action_space, instruction_set=self._instruction_set_arg(), seed=self.seed,
-                    start_noise=start_noise)
+                    start_noise=start_noise, demonstrator=self.demonstrator.name)
 
     def _waypoints_arg(self):
         return self.waypoints if self.kind == "traj" else None
@@ -300,7 +312,7 @@ class Task:
             raise TypeError("demonstrate() needs demos_per_instruction")
         n = check_int(demos_per_instruction, "demos_per_instruction", 1)
         cfg = config or self.demo_config
-        key = (json.dumps(self.identity(), sort_keys=True), n, int(seed), repr(cfg))
+        key = (json.dumps(self.identity(), sort_keys=True), n, int(seed), repr(cfg), self.demonstrator.name)
         if key in _DEMOS:  # the same seeded draw again (a sweep's runs share their demonstrations): a copy
             d = _DEMOS[key]
             return Demos(d.obs.copy(), d.lengths.copy(), d.instruction_indices.copy(), d.actions.copy())
@@ -309,7 +321,7 @@ class Task:
         idx = np.repeat(np.arange(self.n_instructions), n)
         way, tgt = self.instruction_points(idx)
         rows = [(int(k), None if self.kind == "goal" else way[r], tgt[r]) for r, k in enumerate(idx)]
-        demos = demonstrate(self.environment, env, self.kind, rows, cfg, rng, max_steps=self.max_steps,
+        demos = demonstrate(self.demonstrator, env, self.kind, rows, cfg, rng, max_steps=self.max_steps,
                             act_dim=self.act_dim)
         env.close()
         while len(_DEMOS) >= _DEMOS_KEPT:
@@ -352,7 +364,7 @@ class Task:
 
 
 def make_task(name, *, targets=None, waypoints=None, action_space="default",
-              instruction_set="onehot", seed=None) -> Task:
+              instruction_set="onehot", seed=None, demonstrator: str | None = None) -> Task:
     """Build a :class:`Task` by name: ``masspoint-goal``, ``masspoint-traj``, ``reacher-goal``, ``reacher-traj``.
 
     ``targets`` / ``waypoints`` override the default layouts; ``action_space``
@@ -362,7 +374,8 @@ def make_task(name, *, targets=None, waypoints=None, action_space="default",
     ``seed``, encoded by a sentence encoder: :mod:`goalmap.language`, which
     needs ``pip install 'goalmap[language]'``; an
     :class:`goalmap.language.EnglishInstructions` chooses the encoder and the
-    sizes) or an array with one code per instruction.
+    sizes) or an array with one code per instruction; ``demonstrator`` names who demonstrates
+    (:func:`goalmap.envs.demonstrators.get_demonstrator`; default the arena's own).
     """
     return Task(name, targets=targets, waypoints=waypoints, action_space=action_space,
-                instruction_set=instruction_set, seed=seed)
+                instruction_set=instruction_set, seed=seed, demonstrator=demonstrator)

@@ -28,7 +28,7 @@ lies within E1's 95% interval of the ``ours`` it starts from, or below it
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -68,7 +68,7 @@ def variant_settings(task_name: str, method: str, profile: str) -> dict:
 
     task = make_task(task_name)
     out = {"task": task.identity(),
-           "demonstrator": {**asdict(task.demo_config), **task.environment.demonstrator_settings},
+           "demonstrator": task.demonstrator_identity,
            "follower": follower_config(method, profile).resolved(task),
            "warm_start": VARIANTS[method][0],
            "exploration": (GEPConfig() if VARIANTS[method][3] == "paper" else GEPConfig.for_task(task)).to_dict()}

@@ -71,14 +71,13 @@ def method_settings(task_name: str, method: str, profile: str) -> dict:
     their hyperparameters. Recorded in every result and hashed into its run
     id, so a changed default makes new runs.
     """
-    from dataclasses import asdict
 
     from goalmap.baselines.bc import BCConfig
     from goalmap.method.exploration import GEPConfig
 
     task = make_task(task_name)
     out = {"task": task.identity(),
-           "demonstrator": {**asdict(task.demo_config), **task.environment.demonstrator_settings}}
+           "demonstrator": task.demonstrator_identity}
     if method.startswith("ours"):
 
         out["follower"] = follower_config(profile).resolved(task)

@@ -33,7 +33,7 @@ either task).
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -99,7 +99,7 @@ def variant_settings(task_name: str, method: str, profile: str) -> dict:
 
     task = make_task(task_name)
     out = {"task": task.identity(),
-           "demonstrator": {**asdict(task.demo_config), **task.environment.demonstrator_settings},
+           "demonstrator": task.demonstrator_identity,
            "follower": _follower_config(method, profile).resolved(task),
            "exploration": variant(method).gep_config().to_dict()}
     return json.loads(json.dumps(out))
