@@ -32,8 +32,10 @@ from goalmap.tasks import Task
 
 
 def batched(task: Task) -> bool:
-    """Whether :class:`InstructionVecEnv` can step ``task``: its arena has a stepper and no start noise."""
-    return task.environment.stepper is not None and not task.cfg.start_noise > 0
+    """Whether :class:`InstructionVecEnv` can step ``task``: its arena has a stepper, no start noise, and its
+    controllers observe the position only."""
+    return (task.environment.stepper is not None and not task.cfg.start_noise > 0
+            and task.controller_dim == task.obs_dim and task.environment.position is None)
 
 
 class InstructionVecEnv(VecEnv):

@@ -88,7 +88,7 @@ def code_slot(task: Task, code_dim: int | None = None) -> int:
 
 def observation_dim(task: Task, code_dim: int | None = None) -> int:
     """Size of the wrapper's observation (derived): position, code slot, phase."""
-    return task.obs_dim + code_slot(task, code_dim) + 1
+    return task.controller_dim + code_slot(task, code_dim) + 1
 
 
 class InstructionEnv(gym.Env):
@@ -104,9 +104,10 @@ class InstructionEnv(gym.Env):
     default or the ``"alt"`` action space.
 
     ## Observation Space
-    ``Box(low, high, (2 + code_dim + 1,), float32)``: the position, the
-    instruction's code (zero-padded to ``code_dim``), and the phase ``t / T``
-    in ``[0, 1]``.
+    ``Box(low, high, (controller_dim + code_dim + 1,), float32)``: what the
+    task's controllers observe (the position, or more: a ball's velocity),
+    the instruction's code (zero-padded to ``code_dim``), and the phase
+    ``t / T`` in ``[0, 1]``.
 
     ## Rewards
     ``-||o_t - current target|| / T`` (ours; the book, chapter 5): the current
@@ -171,7 +172,8 @@ class InstructionEnv(gym.Env):
         self._r_touch = float(task.cfg.r_touch)
         # the rest of the route once at the waypoint: ||waypoint - target|| (0 for goal tasks)
         self._leg = np.linalg.norm(way - tgt, axis=1) if self._is_traj else np.zeros(len(tgt))
-        self._buf = np.zeros(self.observation_space.shape, np.float32)  # [pos | code | phase]
+        self._cd = task.controller_dim
+        self._buf = np.zeros(self.observation_space.shape, np.float32)  # [observation | code | phase]
 
     # The current target: the waypoint until passed, then the target.
     def _current(self) -> np.ndarray:
@@ -179,9 +181,9 @@ class InstructionEnv(gym.Env):
             return self._way[self.instruction]
         return self._tgt[self.instruction]
 
-    def _obs(self, pos) -> np.ndarray:
+    def _obs(self, observed) -> np.ndarray:
         obs = self._buf.copy()
-        obs[:2] = pos
+        obs[: self._cd] = observed
         obs[-1] = self._t / self._T
         return obs
 
@@ -196,25 +198,28 @@ class InstructionEnv(gym.Env):
             raise ValueError(f"options['instruction'] must be an index in [0, {self.task.n_instructions}), got {k!r}")
         self.instruction = int(k)
         code = None if options is None else options.get("code")
+        cd = self._cd
         if code is None:
-            self._buf[2:-1] = self._codes[self.instruction]
+            self._buf[cd:-1] = self._codes[self.instruction]
         else:
             code = np.asarray(code, dtype=np.float32)
             if code.shape != (self.task.code_dim,) or not np.all(np.isfinite(code)):
                 raise ValueError(f"options['code'] must be a finite vector of shape ({self.task.code_dim},), got "
                                  f"shape {code.shape}")
-            self._buf[2:-1] = 0.0
-            self._buf[2:2 + len(code)] = code
+            self._buf[cd:-1] = 0.0
+            self._buf[cd:cd + len(code)] = code
         self._t = 0
         self._passed = False
-        pos, info = self.env.reset(seed=seed)
+        observed, info = self.env.reset(seed=seed)
+        pos = self.task.position_of(observed)
         c = self._current()
         info.update(instruction=self.instruction, passed_waypoint=False,
                     dist_current=math.hypot(float(pos[0]) - c[0], float(pos[1]) - c[1]))
-        return self._obs(pos), info
+        return self._obs(observed), info
 
     def step(self, action):
-        pos, _, terminated, truncated, info = self.env.step(action)
+        observed, _, terminated, truncated, info = self.env.step(action)
+        pos = self.task.position_of(observed)
         self._t += 1
         # the book, chapter 5 (ours): -||pos - current target||, before the switch at this step
         c = self._current()
@@ -229,7 +234,7 @@ class InstructionEnv(gym.Env):
         if ended and self.charge_remaining:
             reward *= self._T - self._t + 1  # as if it stayed there until T (the padded trajectory)
         info.update(instruction=self.instruction, passed_waypoint=self._passed, dist_current=dist)
-        return self._obs(pos), reward, bool(ended), False, info
+        return self._obs(observed), reward, bool(ended), False, info
 
     def close(self):
         self.env.close()
@@ -266,14 +271,15 @@ def rollout_instructions(task: Task, act: Actor, instruction_indices=None, *,
     current = np.stack([e.reset(seed=int(s), options={"instruction": int(k),
                                                       **({} if codes is None else {"code": codes[r]})})[0]
                         for r, (e, k, s) in enumerate(zip(envs, idx, seeds))])
-    obs[:, 0] = current[:, : task.obs_dim]
+    cd = task.controller_dim
+    obs[:, 0] = task.position_of(current[:, :cd])
     running = np.arange(n)
     for t in range(T):
         actions = np.asarray(act(current[running]), dtype=np.float32).reshape(len(running), task.act_dim)
         still, nxt = [], []
         for row, a in zip(running, actions):
             o, _, term, trunc, _ = envs[row].step(a)
-            obs[row, t + 1] = o[: task.obs_dim]
+            obs[row, t + 1] = task.position_of(o[:cd])
             if term or trunc:
                 lengths[row] = t + 1
             else:

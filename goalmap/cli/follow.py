@@ -12,7 +12,7 @@ import numpy as np
 
 from goalmap.cli.args import check_output_dir, check_output_file, points_arg, positive_int
 from goalmap.core.tables import text_table
-from goalmap.envs import task_names
+from goalmap.envs import split_task_name, task_names
 
 
 def add_follow_parser(sub) -> None:
@@ -91,7 +91,7 @@ def run_follow_loaded(args, out) -> int:
 
         info = follower.info.get("task") or {}
         task = make_task(args.task, targets=info.get("targets"),
-                         waypoints=info.get("waypoints") if args.task.endswith("-traj") else None)
+                         waypoints=info.get("waypoints") if split_task_name(args.task)[1] == "traj" else None)
     print(f"{task.name}: follower loaded from {args.load} ({len(follower.buffer)} buffer entries, "
           f"{follower.code_dim}-D codes)", file=out)
     if args.say:

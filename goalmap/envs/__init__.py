@@ -23,6 +23,7 @@ from goalmap.envs.base import (  # noqa: E402
     environment_names,
     get_environment,
     register_environment,
+    split_task_name,
     task_names,
     unregister_environment,
 )
@@ -34,4 +35,4 @@ ENV_IDS = {env_id: env.entry_points[kind] for env in (MASSPOINT, REACHER) for ki
 
 __all__ = ["ACTION_SPACES", "ENV_IDS", "KINDS", "MASSPOINT", "REACHER", "Budgets", "DemoConfig", "Environment",
            "MassPointGoalEnv", "MassPointTrajEnv", "ReacherGoalEnv", "ReacherTrajEnv", "environment_names",
-           "get_environment", "register_environment", "task_names", "unregister_environment"]
+           "get_environment", "register_environment", "split_task_name", "task_names", "unregister_environment"]

@@ -19,6 +19,8 @@ from typing import Callable
 import numpy as np
 from gymnasium.envs.registration import register, registry
 
+from goalmap.core.plugins import note_registration
+
 KINDS = ("goal", "traj")
 """The two kinds of task: reach a target, or pass a waypoint and then reach a target."""
 ACTION_SPACES = ("default", "alt")
@@ -123,6 +125,23 @@ class Environment:
     (``(len(rows), 2)`` float32: those rows start again) and ``step(actions) -> (obs, ended)`` (actions
     ``(n, act_dim)`` clipped to [-1, 1]; ``ended``: the environment's own termination, not the step limit).
     PPO's batched environments (:class:`goalmap.baselines.vec_env.InstructionVecEnv`) step through it."""
+    position: Callable | None = None
+    """``position(obs) -> (..., 2)``: where the agent is, from what its controller observes (the arena's
+    observation, ``(..., controller_dim)``). Trajectories, goals, the metric and the follower see positions;
+    controllers see the whole observation (a ball's velocity, say). ``None``: the observation is the position."""
+    bounds: tuple | None = None
+    """``(low, high)`` of positions, one value per axis (``None``: the square of :attr:`half_width`, read from
+    the environment's observation space)."""
+    sample_goals: Callable | None = None
+    """``sample_goals(rng, n) -> (n, 2)`` positions where the agent can be, for GEP's goals (``None``: uniform in
+    :attr:`bounds`); on trajectory tasks each half of a goal is drawn so."""
+    budget_scale: int = 1
+    """Experiments' step budgets are multiplied by it on this arena (an arena of long episodes needs more
+    steps for as many trajectories): fields of an experiment's config marked ``metadata={"steps": True}``."""
+
+    def position_of(self, obs) -> np.ndarray:
+        """The positions of observations ``obs`` (:attr:`position`)."""
+        return obs if self.position is None else self.position(obs)
 
     @property
     def limits(self) -> tuple[float, float]:
@@ -155,6 +174,8 @@ def register_environment(env: Environment, *, replace: bool = False) -> Environm
     if set(env.env_ids) - set(KINDS) or not env.env_ids or set(env.env_ids) != set(env.entry_points):
         raise ValueError(f"env_ids and entry_points must have the same keys among {KINDS}, got "
                          f"{sorted(env.env_ids)} and {sorted(env.entry_points)}")
+    if isinstance(env.budget_scale, bool) or not isinstance(env.budget_scale, int) or env.budget_scale < 1:
+        raise ValueError(f"budget_scale of {env.name!r} must be an int >= 1, got {env.budget_scale!r}")
     if env.name in _REGISTRY and not replace and _REGISTRY[env.name] is not env:
         raise ValueError(f"an environment named {env.name!r} is already registered")
     for kind, env_id in env.env_ids.items():
@@ -164,6 +185,7 @@ def register_environment(env: Environment, *, replace: bool = False) -> Environm
             # The environments end their own episodes (step limit included): no TimeLimit wrapper.
             register(id=env_id, entry_point=env.entry_points[kind], max_episode_steps=None)
     _REGISTRY[env.name] = env
+    note_registration()  # the module that registered it: a sweep's workers import it
     return env
 
 
@@ -185,6 +207,15 @@ def get_environment(name: str) -> Environment:
 def environment_names() -> tuple:
     """The names of the registered environments, in registration order."""
     return tuple(_REGISTRY)
+
+
+def split_task_name(task_name: str) -> tuple[str, str]:
+    """``"masspoint-goal"`` -> ``("masspoint", "goal")``: the arena and the kind of a task's name (the one place
+    that reads a task's name)."""
+    arena, _, kind = str(task_name).rpartition("-")
+    if not arena or kind not in KINDS:
+        raise ValueError(f"a task's name is <arena>-<kind> with a kind among {KINDS}, got {task_name!r}")
+    return arena, kind
 
 
 def task_names() -> tuple:

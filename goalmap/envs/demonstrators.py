@@ -25,6 +25,7 @@ from typing import Callable
 
 import numpy as np
 
+from goalmap.core.plugins import note_registration
 from goalmap.core.trajectories import Demos, pad_after_end
 from goalmap.envs import DemoConfig, Environment, environment_names, get_environment
 
@@ -90,6 +91,7 @@ def register_demonstrator(demonstrator: Demonstrator, *, replace: bool = False) 
     if demonstrator.name in _REGISTRY and _REGISTRY[demonstrator.name] is not demonstrator and not replace:
         raise ValueError(f"a demonstrator named {demonstrator.name!r} is already registered")
     _REGISTRY[demonstrator.name] = demonstrator
+    note_registration()  # the module that registered it: a sweep's workers import it
     return demonstrator
 
 
@@ -115,24 +117,26 @@ def demonstrator_names(arena: str | None = None) -> tuple:
     return tuple(n for n in names if arena is None or get_demonstrator(n).arena == arena)
 
 
-def demonstrate_one(env, act, aims: list[np.ndarray], cfg: DemoConfig, rng, seed: int):
-    """One demonstration: observations ``(T + 1, 2)`` and actions ``(T, act_dim)``.
+def demonstrate_one(env, act, aims: list[np.ndarray], cfg: DemoConfig, rng, seed: int, position=None):
+    """One demonstration: positions ``(T + 1, 2)`` and actions ``(T, act_dim)``.
 
     ``act(env, aim, t)`` is the arena's steering law for this instruction
     (from its record's ``demonstrator``); ``aims`` are the points aimed at in
     turn, the next one once the agent is within ``cfg.switch_radius``.
+    ``position(obs)``: the position in an observation (``None``: the observation is one).
     """
+    where = (lambda o: o) if position is None else position
     obs, _ = env.reset(seed=seed)
     u = env.unwrapped
-    observations, actions = [obs], []
+    observations, actions = [where(obs)], []
     k = 0
     while True:
         a = np.asarray(act(u, aims[k], len(actions)))
         a = np.clip(a + rng.normal(0.0, cfg.action_noise, size=a.shape), -1.0, 1.0)
         obs, _, terminated, truncated, _ = env.step(a.astype(np.float32))
-        observations.append(obs)
+        observations.append(where(obs))
         actions.append(a.astype(np.float32))
-        if k < len(aims) - 1 and np.linalg.norm(obs - aims[k]) <= cfg.switch_radius:
+        if k < len(aims) - 1 and np.linalg.norm(observations[-1] - aims[k]) <= cfg.switch_radius:
             k += 1
         if terminated or truncated:
             break
@@ -140,12 +144,13 @@ def demonstrate_one(env, act, aims: list[np.ndarray], cfg: DemoConfig, rng, seed
 
 
 def demonstrate(demonstrator: Demonstrator | Environment, env, kind: str, instructions, cfg: DemoConfig, rng,
-                *, max_steps: int, act_dim: int) -> Demos:
+                *, max_steps: int, act_dim: int, position=None) -> Demos:
     """Demonstrations of ``instructions``, a list of ``(index, waypoint or None, target)``, by ``demonstrator``
     (a :class:`Demonstrator`, or an arena's record for its own).
 
     ``env`` is a Gymnasium environment of the demonstrator's arena for tasks
-    of ``kind``; every random draw comes from ``rng``, in row order.
+    of ``kind``; every random draw comes from ``rng``, in row order. ``position(obs)``: the position in an
+    observation (:attr:`goalmap.envs.Environment.position`; ``None``: the observation is one).
     """
     steer = demonstrator.steer if isinstance(demonstrator, Demonstrator) else demonstrator.demonstrator
     n, T = len(instructions), max_steps
@@ -158,7 +163,7 @@ def demonstrate(demonstrator: Demonstrator | Environment, env, kind: str, instru
         if way is not None:
             aims.insert(0, way + rng.uniform(-cfg.waypoint_jitter, cfg.waypoint_jitter, 2))
         act = steer(env.unwrapped, kind, way, tgt)
-        o, a = demonstrate_one(env, act, aims, cfg, rng, seed=int(rng.integers(2**31)))
+        o, a = demonstrate_one(env, act, aims, cfg, rng, seed=int(rng.integers(2**31)), position=position)
         L = len(a)
         obs[row, : L + 1], actions[row, :L], lengths[row] = o, a, L
     pad_after_end(obs, lengths)

@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Callable
 
 from goalmap.core import timing
+from goalmap.core.plugins import import_modules, registering_modules
 
 __all__ = ["BACKENDS", "InlineBackend", "PoolBackend", "RayBackend", "make_backend", "record_run"]
 
@@ -118,13 +119,33 @@ def _die_with(parent: int) -> None:
     threading.Thread(target=watch, daemon=True).start()
 
 
-class PoolBackend:
-    """``jobs`` worker processes on this machine, which end when this process ends (however it ends)."""
+def _start_worker(parent: int, modules: tuple) -> None:
+    """A local worker's start: end with ``parent``, and import the modules that registered the sweep's records
+    (:mod:`goalmap.core.plugins`: a spawned worker knows only what it imports)."""
+    _die_with(parent)
+    import_modules(modules)
 
-    def __init__(self, jobs: int, cache_dir):
+
+#: How local workers start (:mod:`multiprocessing`): ``fork`` (the platform's default here) copies this process,
+#: records registered in it included; ``spawn`` and ``forkserver`` start afresh and import what registered them.
+START_METHODS = ("fork", "spawn", "forkserver")
+
+
+class PoolBackend:
+    """``jobs`` worker processes on this machine, which end when this process ends (however it ends).
+
+    ``start_method``: how they start (:data:`START_METHODS`; ``None``: the platform's default)."""
+
+    def __init__(self, jobs: int, cache_dir, *, start_method: str | None = None):
+        import multiprocessing
+
+        if start_method is not None and start_method not in START_METHODS:
+            raise ValueError(f"start_method must be one of {START_METHODS} or None, got {start_method!r}")
         self.cache_dir = cache_dir
         self.slots = jobs
-        self._pool = ProcessPoolExecutor(max_workers=jobs, initializer=_die_with, initargs=(os.getpid(),))
+        context = None if start_method is None else multiprocessing.get_context(start_method)
+        self._pool = ProcessPoolExecutor(max_workers=jobs, mp_context=context, initializer=_start_worker,
+                                         initargs=(os.getpid(), registering_modules()))
         self._running: dict = {}
 
     def submit(self, run, fn) -> None:
@@ -164,10 +185,12 @@ def import_ray():
     return ray
 
 
-def _ray_record(run, fn, cache: dict | None, threads: int) -> dict:
-    """A Ray task: one run, with the fit cache of its node (the sweep's own folder on the sweep's host)."""
+def _ray_record(run, fn, cache: dict | None, threads: int, modules: tuple = ()) -> dict:
+    """A Ray task: one run, with the fit cache of its node (the sweep's own folder on the sweep's host), after
+    importing the modules that registered the sweep's records."""
     global THREADS_PER_RUN
     THREADS_PER_RUN = threads
+    import_modules(modules)
     cache_dir = None
     if cache is not None:
         cache_dir = cache["dir"] if socket.gethostname() == cache["host"] else \
@@ -212,7 +235,7 @@ class RayBackend:
                                                      retry_exceptions=False)
 
     def submit(self, run, fn) -> None:
-        self._running[self._task.remote(run, fn, self._cache, self._threads)] = run
+        self._running[self._task.remote(run, fn, self._cache, self._threads, registering_modules())] = run
 
     def wait(self, timeout: float) -> list:
         if not self._running:
@@ -245,7 +268,7 @@ class RayBackend:
 
 
 def make_backend(backend: str, jobs: int | None, cache_dir, *, address=None, cpus_per_run: int = 1,
-                 max_retries: int = 3):
+                 max_retries: int = 3, start_method: str | None = None):
     """The backend named ``backend`` (one of :data:`BACKENDS`)."""
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
@@ -254,4 +277,4 @@ def make_backend(backend: str, jobs: int | None, cache_dir, *, address=None, cpu
     if address is not None:
         raise ValueError("address is for backend 'ray' only")
     jobs = jobs or os.cpu_count() or 1
-    return InlineBackend(cache_dir) if jobs == 1 else PoolBackend(jobs, cache_dir)
+    return InlineBackend(cache_dir) if jobs == 1 else PoolBackend(jobs, cache_dir, start_method=start_method)

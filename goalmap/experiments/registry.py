@@ -14,6 +14,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, is_dataclass
 from typing import Callable
 
+from goalmap.core.plugins import note_registration
+
 PROFILE_NAMES = ("quick", "full")
 DEFAULT_UNIT = "environment steps"
 
@@ -83,6 +85,24 @@ class Experiment:
             raise ValueError(f"profile must be one of {tuple(self.configs)}, got {profile!r}")
         return self.configs[profile]
 
+    def config_for(self, profile: str, task_name: str):
+        """Its config on ``profile`` for ``task_name``: :meth:`config` with every step budget (a field marked
+        ``metadata={"steps": True}``) multiplied by the arena's :attr:`~goalmap.envs.Environment.budget_scale`."""
+        from dataclasses import fields, replace
+
+        from goalmap.envs import get_environment, split_task_name
+
+        cfg = self.config(profile)
+        scale = get_environment(split_task_name(task_name)[0]).budget_scale
+        if scale == 1:
+            return cfg
+        scaled = {}
+        for f in fields(cfg):
+            if f.metadata.get("steps"):
+                v = getattr(cfg, f.name)
+                scaled[f.name] = tuple(int(x) * scale for x in v) if isinstance(v, (tuple, list)) else int(v) * scale
+        return replace(cfg, **scaled)
+
     def unit(self, method: str) -> str:
         """The unit of ``method``'s steps (default: environment steps)."""
         return self.units.get(method, DEFAULT_UNIT)
@@ -108,6 +128,7 @@ def register_experiment(experiment: Experiment, *, replace: bool = False) -> Exp
     if experiment.name in _REGISTRY and not replace and _REGISTRY[experiment.name] is not experiment:
         raise ValueError(f"an experiment named {experiment.name!r} is already registered")
     _REGISTRY[experiment.name] = experiment
+    note_registration()  # the module that registered it: a sweep's workers import it
     return experiment
 
 

@@ -170,7 +170,8 @@ class SweepError(RuntimeError):
 
 def run_sweep(runs: list[Run], fn: Callable[[Run], list], *, results_dir="results", jobs: int | None = None,
               progress: bool = True, weights: dict | None = None, cache: bool = True, backend: str = "local",
-              address: str | None = None, cpus_per_run: int = 1, max_retries: int = 3) -> list[Path]:
+              address: str | None = None, cpus_per_run: int = 1, max_retries: int = 3,
+              start_method: str | None = None) -> list[Path]:
     """Execute every run of ``runs`` not yet finished, ``jobs`` at a time (see the module docstring).
 
     ``fn(run)`` returns the run's curve (a list of ``{"steps", "score", ...}``
@@ -183,7 +184,9 @@ def run_sweep(runs: list[Run], fn: Callable[[Run], list], *, results_dir="result
     ``backend``: ``"local"`` (worker processes here) or ``"ray"`` (one Ray task
     per run, on the cluster at ``address`` or ``RAY_ADDRESS``, ``cpus_per_run``
     CPUs each, a task whose worker dies retried up to ``max_retries`` times;
-    :mod:`goalmap.experiments.backends`). Whatever the backend, this process
+    :mod:`goalmap.experiments.backends`); ``start_method``: how local workers start (``"fork"``,
+    ``"spawn"``, ``"forkserver"``; default the platform's); every worker imports the modules that
+    registered records (:mod:`goalmap.core.plugins`). Whatever the backend, this process
     writes every result. A run that raises is reported with its run id and
     traceback and the others go on; :class:`SweepError` is raised at the end.
     Returns the paths of all the sweep's results, finished before or now.
@@ -200,7 +203,7 @@ def run_sweep(runs: list[Run], fn: Callable[[Run], list], *, results_dir="result
         return [r.path(results_dir) for r in runs]
     code_provenance()  # the code this sweep runs: read now, before any run (its workers inherit it)
     pool = make_backend(backend, jobs, cache_dir, address=address, cpus_per_run=cpus_per_run,
-                        max_retries=max_retries)
+                        max_retries=max_retries, start_method=start_method)
     if weights and not any(w is not None for w in weights.values()):
         weights = None  # nothing measured: count runs
     if weights:
@@ -279,7 +282,6 @@ def plan_runs(name: str, profile: str, *, tasks=None, methods=None, seeds=None) 
     from goalmap.tasks.profiles import get_profile
 
     exp = get_experiment(name)
-    cfg = exp.config(profile)
     tasks = _unique(tasks or exp.task_names(profile), "task")
     methods = _unique(methods or exp.methods, "method")
     if seeds is None:
@@ -292,7 +294,8 @@ def plan_runs(name: str, profile: str, *, tasks=None, methods=None, seeds=None) 
         if m not in exp.methods:
             raise ValueError(f"method must be one of {exp.methods} for {name}, got {m!r}")
     settings = {(t, m): exp.settings(t, m, profile) if exp.settings else {} for t in tasks for m in methods}
-    return [Run(name, t, m, int(s), profile, config_dict(cfg), settings[t, m])
+    configs = {t: config_dict(exp.config_for(profile, t)) for t in tasks}  # step budgets sized to each arena
+    return [Run(name, t, m, int(s), profile, configs[t], settings[t, m])
             for t in tasks for m in methods for s in seeds]
 
 

@@ -85,9 +85,9 @@ def threshold_table(records: list[dict], thresholds: dict, x: str = "steps") -> 
 
 def thresholds() -> dict:
     """Success threshold of every registered task name."""
-    from goalmap.envs import get_environment, task_names
+    from goalmap.envs import get_environment, split_task_name, task_names
 
-    return {name: get_environment(name.split("-")[0]).success_threshold for name in task_names()}
+    return {name: get_environment(split_task_name(name)[0]).success_threshold for name in task_names()}
 
 
 def threshold_markdown(records: list[dict], x_unit: str = "steps", label=str) -> str:

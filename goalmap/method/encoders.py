@@ -27,6 +27,7 @@ from typing import ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
+from goalmap.core.plugins import note_registration
 from goalmap.core.trajectories import Trajectories
 
 __all__ = ["ENCODERS", "Encoder", "GoalEncoder", "check_trajectories", "get_encoder", "register_encoder",
@@ -96,6 +97,7 @@ def register_encoder(cls: type, *, replace: bool = False) -> type:
     if cls.compares_pairs and not callable(getattr(cls, "pair_distances", None)):
         raise TypeError(f"encoder {name!r} declares compares_pairs but has no pair_distances method")
     ENCODERS[name] = cls
+    note_registration()  # the module that registered it: a sweep's workers import it
     return cls
 
 

@@ -187,7 +187,7 @@ def _run(task, budget_steps, config: GEPConfig, seed, method: str, progress: boo
         # Random goal exploration (lines 5-11), B candidates per round
         n_focus = int(round(config.focus_fraction * B)) if focus_goals is not None else 0
         while True:
-            goals = rng.uniform(low_g, high_g, size=(B, task.goal_dim))  # line 7: g ~ U(goal bounds)
+            goals = task.sample_goals(rng, B)  # line 7: g ~ U(goal bounds), or where the agent can be
             shape_targets = None
             if n_focus:  # concurrent training: some goals at what the instructions need
                 chosen = focus_goals[rng.integers(len(focus_goals), size=n_focus)]
@@ -248,8 +248,8 @@ def explore(task, budget_steps: int, *, noise: float | None = None, seed: int = 
 def explore_for(task, budget_steps: int, demos, *, noise: float | None = None, seed: int = 0,
                 progress: bool = False) -> Buffer:
     """The method's exploration of ``task`` (:meth:`GEPConfig.for_task`): :func:`explore`, focused
-    towards the demonstrations ``demos`` where the task's kind is (trajectory tasks, :data:`goalmap.tasks.kinds.KIND_SPECS`);
-    on goal tasks the paper's uniform GEP, ``demos`` unused. A smaller budget is still exactly the head
+    towards the demonstrations ``demos`` where the task's kind is (trajectory tasks,
+    :data:`goalmap.tasks.kinds.KIND_SPECS`); on goal tasks the paper's uniform GEP, ``demos`` unused. A smaller budget is still exactly the head
     of a larger one (the focus targets are fixed by ``demos``)."""
     config = GEPConfig.for_task(task)
     return explore(task, budget_steps, noise=noise, seed=seed, config=config, progress=progress,

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from goalmap.core.io import write_bytes_atomic
+from goalmap.envs import split_task_name
 
 __all__ = ["LANGUAGE_FILE", "Said", "fit_english", "load_task", "save_language", "say"]
 
@@ -88,7 +89,7 @@ def load_task(path, follower):
     kwargs = {}
     if "targets" in info:
         kwargs["targets"] = info["targets"]
-    if "waypoints" in info and name.endswith("-traj"):
+    if "waypoints" in info and split_task_name(name)[1] == "traj":
         kwargs["waypoints"] = info["waypoints"]
     task = make_task(name, instruction_set=spec, action_space=info.get("action_space", "default"), **kwargs)
     if info:

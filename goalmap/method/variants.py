@@ -17,6 +17,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields, replace
 from types import MappingProxyType
 
+from goalmap.core.plugins import note_registration
+
 __all__ = ["Variant", "get_variant", "register_variant", "unregister_variant", "variant_names"]
 
 ORIGINS = ("paper", "ours")
@@ -88,6 +90,7 @@ def register_variant(variant: Variant, *, replace: bool = False) -> Variant:
     if variant.name in VARIANTS and VARIANTS[variant.name] != variant and not replace:
         raise ValueError(f"a variant named {variant.name!r} is already registered")
     VARIANTS[variant.name] = variant
+    note_registration()  # the module that registered it: a sweep's workers import it
     return variant
 
 

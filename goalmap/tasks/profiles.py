@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from goalmap.envs import Budgets, get_environment
+from goalmap.envs import Budgets, get_environment, split_task_name
 
 PROFILE_ENV = "GOALMAP_PROFILE"
 
@@ -57,11 +57,11 @@ class Profile:
     def budgets(self, task) -> Budgets:
         """The arena budgets of ``task`` (a Task, or a task or arena name) on this profile."""
         name = task if isinstance(task, str) else task.arena
-        return get_environment(name.split("-")[0]).budgets[self.name]
+        return get_environment(split_task_name(name)[0]).budgets[self.name]
 
     def explore_steps(self, task) -> int:
         """GEP budget of the chapters' exploration runs of ``task`` (a Task or a task name)."""
-        kind = task.split("-")[1] if isinstance(task, str) else task.kind
+        kind = split_task_name(task)[1] if isinstance(task, str) else task.kind
         return self.budgets(task).explore_steps[kind]
 
     def curve_steps(self, task) -> int:

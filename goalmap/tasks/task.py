@@ -21,10 +21,11 @@ from goalmap.core import metrics
 from goalmap.core.checks import check_int
 from goalmap.core.policies import MLPPolicy
 from goalmap.core.timing import phase
-from goalmap.core.trajectories import Demos, Trajectories, pad_after_end
-from goalmap.envs import DemoConfig, get_environment, task_names
+from goalmap.core.trajectories import Demos, Trajectories
+from goalmap.envs import DemoConfig, get_environment, split_task_name, task_names
 from goalmap.envs.demonstrators import demonstrate, get_demonstrator
 from goalmap.tasks.kinds import KIND_SPECS, RANDOM_BINARY_DIM, KindSpec, onehot_codes, random_binary_codes  # noqa: F401
+from goalmap.tasks.rollouts import reference_rollout
 
 INSTRUCTION_SETS = ("onehot", "random-binary", "english")
 
@@ -48,7 +49,7 @@ class Task:
         if not isinstance(name, str) or name not in task_names():
             raise ValueError(f"name must be one of {task_names()}, got {name!r}")
         self.name = name
-        self.arena, self.kind = name.split("-")
+        self.arena, self.kind = split_task_name(name)
         self.environment = get_environment(self.arena)
         """The arena's record (:class:`goalmap.envs.Environment`)."""
         self.seed = seed
@@ -70,19 +71,27 @@ class Task:
         self.cfg = probe.cfg
         self.max_steps = probe.cfg.max_steps
         self.obs_dim = 2
+        """Size of a trajectory's observations: positions (:attr:`goalmap.envs.Environment.position`)."""
+        self.controller_dim = int(probe.observation_space.shape[0])
+        """Size of what a controller observes (the arena's observation; the position, or more)."""
         self.act_dim = probe.action_space.shape[0]
         self.success_threshold = self.environment.success_threshold
-        half = float(probe.observation_space.high[0])
         spec = KIND_SPECS[self.kind]
         self.goal_dim = spec.goal_dim
-        self.goal_bounds = (np.full(self.goal_dim, -half), np.full(self.goal_dim, half))
-        self.obs_bounds = (np.full(self.obs_dim, -half), np.full(self.obs_dim, half))
-        """The observation box ``(low, high)``."""
+        if self.environment.bounds is None:  # the square of the observation space
+            half = float(probe.observation_space.high[0])
+            low, high = np.full(self.obs_dim, -half), np.full(self.obs_dim, half)
+        else:
+            low, high = (np.asarray(b, dtype=np.float64).reshape(self.obs_dim) for b in self.environment.bounds)
+        halves = self.goal_dim // self.obs_dim
+        self.goal_bounds = (np.tile(low, halves), np.tile(high, halves))
+        self.obs_bounds = (low, high)
+        """The positions' box ``(low, high)``."""
         self.encoder = spec.encoder
         """Name of the follower's default trajectory encoder for this task."""
         self.obs_scale = self.environment.obs_scale
         self.policy = MLPPolicy(
-            obs_dim=2, act_dim=self.act_dim, act_low=(-1.0,) * self.act_dim,
+            obs_dim=self.controller_dim, act_dim=self.act_dim, act_low=(-1.0,) * self.act_dim,
             act_high=(1.0,) * self.act_dim, horizon=self.max_steps, obs_scale=self.obs_scale,
         )
         # instruction k -> (waypoint index or -1, target index)
@@ -101,10 +110,11 @@ class Task:
         """The English sentences and their codes (:class:`goalmap.language.TaskLanguage`), or ``None``."""
         self.instructions = self._codes(instruction_set, seed)
         self.demonstrator = get_demonstrator(self.arena if demonstrator is None else demonstrator)
-        """Who demonstrates its instructions (:class:`goalmap.envs.demonstrators.Demonstrator`; default the arena's own)."""
+        """Who demonstrates its instructions (:class:`goalmap.envs.demonstrators.Demonstrator`; default the
+        arena's own)."""
         if self.demonstrator.arena != self.arena:
-            raise ValueError(f"demonstrator {self.demonstrator.name!r} demonstrates in {self.demonstrator.arena!r}, "
-                             f"not in {self.arena!r}")
+            raise ValueError(f"demonstrator {self.demonstrator.name!r} demonstrates in "
+                             f"{self.demonstrator.arena!r}, not in {self.arena!r}")
         self.demo_config: DemoConfig = self.demonstrator.config_for(self.kind)
 
     @property
@@ -243,28 +253,21 @@ class Task:
         ``"wall"`` (a wall was, in an arena that reports ``hit_wall``) or
         ``"limit"`` (the step limit).
         """
-        params = np.asarray(params, dtype=np.float64)
-        env = self.make_env()
-        n, T = len(params), self.max_steps
-        obs = np.zeros((n, T + 1, 2), np.float32)
-        lengths = np.zeros(n, np.int64)
-        ends = np.empty(n, dtype=object)
-        for i in range(n):
-            w = self.policy.unpack(params[i : i + 1])
-            o, _ = env.reset(seed=None if seed is None else seed + i)
-            obs[i, 0] = o
-            for t in range(T):
-                a = self.policy.forward(w, o[None], t)[0]
-                o, _, term, trunc, info = env.step(a)
-                obs[i, t + 1] = o
-                if term or trunc:
-                    lengths[i] = t + 1
-                    ends[i] = ("target" if info["touched_target"] >= 0 else
-                               "wall" if info.get("hit_wall", False) else "limit")
-                    break
-        env.close()
-        pad_after_end(obs, lengths)
-        return (Trajectories(obs, lengths), ends.astype(str)) if return_ends else Trajectories(obs, lengths)
+        return reference_rollout(self, params, seed=seed, return_ends=return_ends)
+
+    def sample_goals(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """``(n, goal_dim)`` goals for GEP: uniform in :attr:`goal_bounds`, or where the arena says the agent can
+        be (:attr:`goalmap.envs.Environment.sample_goals`, each half of a trajectory goal drawn so)."""
+        sample = self.environment.sample_goals
+        if sample is None:
+            low, high = (np.asarray(b, dtype=np.float64) for b in self.goal_bounds)
+            return rng.uniform(low, high, size=(n, self.goal_dim))
+        return np.concatenate([np.asarray(sample(rng, n), dtype=np.float64).reshape(n, self.obs_dim)
+                               for _ in range(self.goal_dim // self.obs_dim)], axis=1)
+
+    def position_of(self, obs) -> np.ndarray:
+        """The positions of the arena's observations ``obs`` (:meth:`goalmap.envs.Environment.position_of`)."""
+        return self.environment.position_of(obs)
 
     # -- goals and metric -------------------------------------------------------------
     def goals(self, trajectories: Trajectories) -> np.ndarray:
@@ -322,7 +325,7 @@ class Task:
         way, tgt = self.instruction_points(idx)
         rows = [(int(k), None if self.kind == "goal" else way[r], tgt[r]) for r, k in enumerate(idx)]
         demos = demonstrate(self.demonstrator, env, self.kind, rows, cfg, rng, max_steps=self.max_steps,
-                            act_dim=self.act_dim)
+                            act_dim=self.act_dim, position=self.environment.position)
         env.close()
         while len(_DEMOS) >= _DEMOS_KEPT:
             _DEMOS.pop(next(iter(_DEMOS)))

@@ -28,7 +28,7 @@ at the end of this module.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -62,7 +62,7 @@ METHODS = ("ours", "ppo", "bc")
 class DataEfficiencyConfig:
     """E1: score against environment steps."""
 
-    grid: tuple = (1_000, 2_000, 5_000, 10_000, 20_000, 50_000, 100_000)
+    grid: tuple = field(default=(1_000, 2_000, 5_000, 10_000, 20_000, 50_000, 100_000), metadata={"steps": True})
     """Environment-step budgets at which every method is scored (the book, chapters 6 to 9)."""
     demos_per_instruction: int = 5
     """Demonstrations per instruction given to ours (observations only)."""
@@ -74,13 +74,13 @@ class DataEfficiencyConfig:
 class InstructionSwapConfig:
     """E2: adapting to an unfamiliar instruction set (random binary codes)."""
 
-    pretrain_steps: int = 20_000
+    pretrain_steps: int = field(default=20_000, metadata={"steps": True})
     """Environment steps of the first stage: ours' GEP budget and PPO's pre-training."""
     demos_per_instruction: int = 5
     """Demonstrations per instruction of the original (one-hot) instruction set."""
     adapt_demos: tuple = (1, 2, 5, 10)
     """New demonstrations per instruction (ours and BC)."""
-    ppo_adapt_grid: tuple = (1_000, 2_000, 5_000, 10_000, 20_000, 50_000)
+    ppo_adapt_grid: tuple = field(default=(1_000, 2_000, 5_000, 10_000, 20_000, 50_000), metadata={"steps": True})
     """Further PPO training steps on the new codes."""
 
 
@@ -88,9 +88,9 @@ class InstructionSwapConfig:
 class ActionSwapConfig:
     """E3: adapting to a new action space (``action_space="alt"``)."""
 
-    pretrain_steps: int = 20_000
+    pretrain_steps: int = field(default=20_000, metadata={"steps": True})
     """GEP budget in the original action space (trains ours' encoder and ``Dist_phi``)."""
-    grid: tuple = (1_000, 2_000, 5_000, 10_000, 20_000, 50_000, 100_000)
+    grid: tuple = field(default=(1_000, 2_000, 5_000, 10_000, 20_000, 50_000, 100_000), metadata={"steps": True})
     """Environment-step budgets in the new action space."""
     demos_per_instruction: int = 5
     """Demonstrations per instruction (ours: in the original space; it keeps ``Dist_phi``)."""
@@ -104,7 +104,8 @@ class NoiseAblationConfig:
 
     sigmas: tuple = (0.01, 0.1, 0.5)
     """The noise levels compared (paper section 4.5)."""
-    grid: tuple = (1_000, 2_000, 5_000, 10_000, 20_000, 50_000, 100_000, 200_000)
+    grid: tuple = field(default=(1_000, 2_000, 5_000, 10_000, 20_000, 50_000, 100_000, 200_000),
+                        metadata={"steps": True})
     """GEP budgets at which the follower is scored."""
     demos_per_instruction: int = 5
     """Demonstrations per instruction."""

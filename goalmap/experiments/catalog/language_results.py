@@ -136,7 +136,7 @@ def page_numbers(records: list, *, level: float = 0.8, ceilings: dict | None = N
     ``-oracle-at-worst`` (with ``ceilings``: :func:`buffer_ceiling`), ``-holds``: :func:`paraphrase_check`;
     ``l1-level``, ``l1-seeds``, ``l1-budget`` (the last GEP budget).
     """
-    from goalmap.envs import task_names
+    from goalmap.envs import split_task_name, task_names
 
     rows = split_table(records)
     checks = {c["task"]: c for c in paraphrase_check(records, level=level, ceilings=ceilings)}
@@ -162,7 +162,8 @@ def page_numbers(records: list, *, level: float = 0.8, ceilings: dict | None = N
         out[f"l1-{task}-oracle-at-worst"] = "n/a" if c is None or c["oracle_at_worst"] is None else \
             f"{c['oracle_at_worst']:.0%}"
         out[f"l1-{task}-holds"] = "n/a" if c is None or c["holds"] is None else ("yes" if c["holds"] else "no")
-    trajs = [t for t in task_names() if t.endswith("-traj") and out[f"l1-{t}-ours-english-composition"] != "n/a"]
+    trajs = [t for t in task_names()
+             if split_task_name(t)[1] == "traj" and out[f"l1-{t}-ours-english-composition"] != "n/a"]
     out["l1-composition"] = (
         "; ".join(f"on {t} ours succeeds on {out[f'l1-{t}-ours-english-composition']} of the held-out pairs' "
                   f"sentences (read as the right instruction: {out[f'l1-{t}-ours-english-composition-read']}), "

@@ -38,10 +38,11 @@ class OtherLayoutConfig:
 
 def other_task(task_name: str):
     """``task_name`` on its arena's other layout (:data:`goalmap.envs.layouts.OTHER_LAYOUTS`)."""
+    from goalmap.envs import split_task_name
     from goalmap.envs.layouts import OTHER_LAYOUTS
 
-    arena = task_name.split("-")[0]
-    if arena not in OTHER_LAYOUTS or not task_name.endswith("-traj"):
+    arena, kind = split_task_name(task_name)
+    if arena not in OTHER_LAYOUTS or kind != "traj":
         raise ValueError(f"task_name must be a trajectory task with another layout, got {task_name!r}")
     return make_task(task_name, **OTHER_LAYOUTS[arena])
 
