@@ -141,7 +141,8 @@ def run_follow(args, out=None) -> int:
     run = follow_task(task, args.budget_steps, args.demos, seed=args.seed, search=args.search,
                       progress=not args.quiet)
     follower, buffer, scores, success = run.follower, run.buffer, run.scores, run.success
-    print(f"{task.name}: {len(buffer)} policies from {buffer.steps} environment steps ({run.seconds['explore']:.1f} s), "
+    print(f"{task.name}: {len(buffer)} policies from {buffer.steps} environment steps "
+          f"({run.seconds['explore']:.1f} s), "
           f"follower fitted on {len(run.demos)} demonstrations ({run.seconds['fit']:.1f} s), "
           f"search={follower.config.search}", file=out)
     rows = []

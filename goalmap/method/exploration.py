@@ -249,8 +249,8 @@ def explore_for(task, budget_steps: int, demos, *, noise: float | None = None, s
                 progress: bool = False) -> Buffer:
     """The method's exploration of ``task`` (:meth:`GEPConfig.for_task`): :func:`explore`, focused
     towards the demonstrations ``demos`` where the task's kind is (trajectory tasks,
-    :data:`goalmap.tasks.kinds.KIND_SPECS`); on goal tasks the paper's uniform GEP, ``demos`` unused. A smaller budget is still exactly the head
-    of a larger one (the focus targets are fixed by ``demos``)."""
+    :data:`goalmap.tasks.kinds.KIND_SPECS`); on goal tasks the paper's uniform GEP, ``demos`` unused. A
+    smaller budget is still exactly the head of a larger one (the focus targets are fixed by ``demos``)."""
     config = GEPConfig.for_task(task)
     return explore(task, budget_steps, noise=noise, seed=seed, config=config, progress=progress,
                    focus_goals=config.focus_of(task, demos))
