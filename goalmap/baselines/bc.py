@@ -106,7 +106,8 @@ def pairs(task: Task, demos: Demos) -> tuple[np.ndarray, np.ndarray]:
     rows, steps = np.nonzero(valid)
     own = own_codes(demos, task.code_dim)
     codes = task.instructions[demos.instruction_indices[rows]] if own is None else own[rows]
-    x = np.concatenate([demos.obs[rows, steps], codes, (steps / task.max_steps)[:, None]], axis=1)
+    seen = demos.obs if getattr(demos, "observed", None) is None else demos.observed  # what the controller saw
+    x = np.concatenate([seen[rows, steps], codes, (steps / task.max_steps)[:, None]], axis=1)
     return x.astype(np.float32), demos.actions[rows, steps].astype(np.float32)
 
 

@@ -76,10 +76,14 @@ class Demos(Trajectories):
     the follower then trains ``Dist_phi`` on these instead of the task's instruction codes."""
     sentences: np.ndarray | None = field(default=None)
     """Optional ``(n,)``: the sentence each row was labelled with (``codes`` are their embeddings)."""
+    observed: np.ndarray | None = field(default=None)
+    """Optional ``(n, max_steps + 1, controller_dim)``: what the demonstrator's controller observed, in an
+    arena whose observations hold more than the position (:attr:`goalmap.envs.Environment.position`); ``obs``
+    are the positions. Only behaviour cloning reads them."""
 
     def subset(self, idx) -> "Demos":
         extra = {name: None if getattr(self, name) is None else np.asarray(getattr(self, name))[idx]
-                 for name in ("codes", "sentences")}
+                 for name in ("codes", "sentences", "observed")}
         return Demos(self.obs[idx], self.lengths[idx], self.instruction_indices[idx], self.actions[idx], **extra)
 
     def trajectories(self) -> Trajectories:

@@ -117,18 +117,22 @@ def demonstrator_names(arena: str | None = None) -> tuple:
     return tuple(n for n in names if arena is None or get_demonstrator(n).arena == arena)
 
 
-def demonstrate_one(env, act, aims: list[np.ndarray], cfg: DemoConfig, rng, seed: int, position=None):
+def demonstrate_one(env, act, aims: list[np.ndarray], cfg: DemoConfig, rng, seed: int, position=None,
+                    seen: list | None = None):
     """One demonstration: positions ``(T + 1, 2)`` and actions ``(T, act_dim)``.
 
     ``act(env, aim, t)`` is the arena's steering law for this instruction
     (from its record's ``demonstrator``); ``aims`` are the points aimed at in
     turn, the next one once the agent is within ``cfg.switch_radius``.
-    ``position(obs)``: the position in an observation (``None``: the observation is one).
+    ``position(obs)``: the position in an observation (``None``: the observation is one); ``seen``, if given,
+    receives the observations themselves.
     """
     where = (lambda o: o) if position is None else position
     obs, _ = env.reset(seed=seed)
     u = env.unwrapped
     observations, actions = [where(obs)], []
+    if seen is not None:
+        seen.append(obs)
     k = 0
     while True:
         a = np.asarray(act(u, aims[k], len(actions)))
@@ -136,6 +140,8 @@ def demonstrate_one(env, act, aims: list[np.ndarray], cfg: DemoConfig, rng, seed
         obs, _, terminated, truncated, _ = env.step(a.astype(np.float32))
         observations.append(where(obs))
         actions.append(a.astype(np.float32))
+        if seen is not None:
+            seen.append(obs)
         if k < len(aims) - 1 and np.linalg.norm(observations[-1] - aims[k]) <= cfg.switch_radius:
             k += 1
         if terminated or truncated:
@@ -158,13 +164,19 @@ def demonstrate(demonstrator: Demonstrator | Environment, env, kind: str, instru
     actions = np.zeros((n, T, act_dim), np.float32)
     lengths = np.zeros(n, np.int64)
     idx = np.array([k for k, _, _ in instructions], dtype=np.int64)
+    observed = None if position is None else np.zeros((n, T + 1, env.observation_space.shape[0]), np.float32)
     for row, (_, way, tgt) in enumerate(instructions):
         aims = [tgt + rng.uniform(-cfg.target_jitter, cfg.target_jitter, 2)]
         if way is not None:
             aims.insert(0, way + rng.uniform(-cfg.waypoint_jitter, cfg.waypoint_jitter, 2))
         act = steer(env.unwrapped, kind, way, tgt)
-        o, a = demonstrate_one(env, act, aims, cfg, rng, seed=int(rng.integers(2**31)), position=position)
+        seen = None if observed is None else []
+        o, a = demonstrate_one(env, act, aims, cfg, rng, seed=int(rng.integers(2**31)), position=position, seen=seen)
         L = len(a)
         obs[row, : L + 1], actions[row, :L], lengths[row] = o, a, L
+        if observed is not None:
+            observed[row, : L + 1] = np.asarray(seen, dtype=np.float32)
     pad_after_end(obs, lengths)
-    return Demos(obs, lengths, idx, actions)
+    if observed is not None:
+        pad_after_end(observed, lengths)
+    return Demos(obs, lengths, idx, actions, observed=observed)

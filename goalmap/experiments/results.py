@@ -218,8 +218,8 @@ def provenance() -> dict:
     """Where a result comes from: code, versions, machine (recorded in every new results file).
 
     The code hash and git commit are those of the code when the process
-    started (:func:`code_provenance`, called when a sweep starts), so that a commit made while a sweep runs is not credited with
-    its results.
+    started (:func:`code_provenance`, called when a sweep starts), so that a commit made while a sweep
+    runs is not credited with its results.
     """
     from importlib.metadata import PackageNotFoundError, version
 

@@ -237,8 +237,10 @@ class TaskLanguage:
         rows = np.array(rows, dtype=np.int64)
         actions = None if getattr(demos, "actions", None) is None else np.asarray(demos.actions)[rows]
         codes = self.encode(sentences) if sentences else np.zeros((0, self.dim), np.float32)
+        seen = getattr(demos, "observed", None)
         return Demos(np.asarray(demos.obs)[rows], np.asarray(demos.lengths)[rows], idx[rows], actions,
-                     codes=codes, sentences=np.array(sentences, dtype=object))
+                     codes=codes, sentences=np.array(sentences, dtype=object),
+                     observed=None if seen is None else np.asarray(seen)[rows])
 
     def __repr__(self) -> str:
         sizes = ", ".join(f"{k}={len(v)}" for k, v in self.splits.items())

@@ -182,7 +182,8 @@ class InstructionFollower:
         codes = np.asarray(task.instructions, dtype=np.float64)
         demo_h, goal_h = self.encoder.encode(demo_tr), self.encoder.encode(self.buffer.trajectories())  # f(tau)
         # an encoder that compares trajectories its own way gives Dist_phi's targets itself
-        targets = self.encoder.pair_distances(demo_tr, self.buffer.trajectories()) if self.encoder.compares_pairs else None
+        targets = (self.encoder.pair_distances(demo_tr, self.buffer.trajectories()) if self.encoder.compares_pairs
+                   else None)
         if init is not None and (init.goal_dim != self.space.dim or init.code_dim != codes.shape[1]):
             init = None  # another instruction set or goal space: nothing to start from
         self.distance = fit_distance(codes[idx] if demo_codes is None else demo_codes, demo_h, self.space.goals, goal_h,

@@ -318,7 +318,8 @@ class Task:
         key = (json.dumps(self.identity(), sort_keys=True), n, int(seed), repr(cfg), self.demonstrator.name)
         if key in _DEMOS:  # the same seeded draw again (a sweep's runs share their demonstrations): a copy
             d = _DEMOS[key]
-            return Demos(d.obs.copy(), d.lengths.copy(), d.instruction_indices.copy(), d.actions.copy())
+            return Demos(d.obs.copy(), d.lengths.copy(), d.instruction_indices.copy(), d.actions.copy(),
+                         observed=None if d.observed is None else d.observed.copy())
         rng = np.random.default_rng(seed)
         env = self.make_env()
         idx = np.repeat(np.arange(self.n_instructions), n)
@@ -330,7 +331,7 @@ class Task:
         while len(_DEMOS) >= _DEMOS_KEPT:
             _DEMOS.pop(next(iter(_DEMOS)))
         _DEMOS[key] = Demos(demos.obs.copy(), demos.lengths.copy(), demos.instruction_indices.copy(),
-                            demos.actions.copy())
+                            demos.actions.copy(), observed=None if demos.observed is None else demos.observed.copy())
         return demos
 
     # -- identity -----------------------------------------------------------------------
