@@ -12,8 +12,9 @@ import pytest
 
 pytest.importorskip("gymnasium_robotics", reason="the test extra installs gymnasium-robotics")
 
-import goalmap  # noqa: E402
 import pointmaze_arena  # noqa: E402  (registers the arena)
+
+import goalmap  # noqa: E402
 from goalmap.baselines.wrapper import random_scores  # noqa: E402
 from goalmap.experiments import load_results_file, plan_runs, run_sweep  # noqa: E402
 from goalmap.experiments.runner import execute  # noqa: E402
