@@ -280,3 +280,31 @@ def test_layout_table_sets_the_other_layout_beside_t1s_pick_each_with_its_own_or
     gids = {line.get_gid() for ax in fig.axes for line in ax.get_lines()}
     assert {"curve-ours", "oracle", "default-layout", "threshold"} <= gids
     assert (tmp_path / "t2.png").stat().st_size > 0
+
+
+def test_goal_spaces_are_records_and_a_new_one_is_registered():
+    from goalmap.method.goal_spaces import (
+        GOAL_SPACES,
+        GoalSpace,
+        GoalSpaceKind,
+        get_goal_space,
+        register_goal_space,
+        unregister_goal_space,
+    )
+
+    assert GOAL_SPACES == ("task", "latent", "points") and get_goal_space("latent").origin == "paper"
+    task = goalmap.make_task("masspoint-goal")
+    buffer = explore(task, 600, seed=0)
+    # a goal space of one's own: the end point mirrored (a toy), chosen by name in FollowerConfig
+    kind = register_goal_space(GoalSpaceKind(
+        "mirrored", lambda tr, *, task, encoder, points: -task.goals(tr),
+        lambda goals, *, task, points: tuple(-b for b in task.goal_bounds[::-1])))
+    try:
+        space = GoalSpace.of("mirrored", task=task, buffer=buffer, encoder=None)
+        np.testing.assert_array_equal(space.goals, -buffer.goals)
+        assert space.nearest(-buffer.goals[:3]).tolist() == [0, 1, 2]
+        FollowerConfig(goal_space="mirrored")  # a registered name is a valid choice
+    finally:
+        unregister_goal_space(kind.name)
+    with pytest.raises(ValueError, match="goal_space"):
+        FollowerConfig(goal_space="mirrored")

@@ -12,22 +12,34 @@ import pytest
 
 pytest.importorskip("gymnasium_robotics", reason="the test extra installs gymnasium-robotics")
 
-import pointmaze_arena  # noqa: E402  (registers the arena)
-
 import goalmap  # noqa: E402
 from goalmap.baselines.wrapper import random_scores  # noqa: E402
+from goalmap.envs import unregister_environment  # noqa: E402
 from goalmap.experiments import load_results_file, plan_runs, run_sweep  # noqa: E402
 from goalmap.experiments.runner import execute  # noqa: E402
 from goalmap.method.pipeline import follow_task  # noqa: E402
 
 
-def test_the_arena_is_one_small_file_of_the_public_api():
+@pytest.fixture(scope="module")
+def pointmaze_arena():
+    """The arena's module, imported (which registers the arena) for these tests only: other tests that run over
+    every registered task in this process must not meet it."""
+    import importlib
+    import sys
+
+    module = (importlib.reload(sys.modules["pointmaze_arena"]) if "pointmaze_arena" in sys.modules
+              else importlib.import_module("pointmaze_arena"))
+    yield module
+    unregister_environment("pointmaze")
+
+
+def test_the_arena_is_one_small_file_of_the_public_api(pointmaze_arena):
     source = Path(pointmaze_arena.__file__).read_text()
     assert len(source.splitlines()) <= 80
     assert "from goalmap.envs.adapter import from_gymnasium" in source and "goalmap._" not in source
 
 
-def test_controllers_see_the_velocity_and_trajectories_are_positions():
+def test_controllers_see_the_velocity_and_trajectories_are_positions(pointmaze_arena):
     task = goalmap.make_task("pointmaze-goal")
     assert (task.controller_dim, task.obs_dim, task.policy.obs_dim) == (4, 2, 4)
     params = task.policy.sample(3, np.random.default_rng(0))
@@ -37,7 +49,7 @@ def test_controllers_see_the_velocity_and_trajectories_are_positions():
     assert not np.allclose(batched.obs[:, 1], batched.obs[:, -1])  # the ball moves
 
 
-def test_goals_are_drawn_where_the_ball_can_be():
+def test_goals_are_drawn_where_the_ball_can_be(pointmaze_arena):
     task = goalmap.make_task("pointmaze-traj")
     goals = task.sample_goals(np.random.default_rng(0), 500)
     assert goals.shape == (500, 4)
@@ -45,7 +57,7 @@ def test_goals_are_drawn_where_the_ball_can_be():
     assert cells <= set(pointmaze_arena.FREE) and len(cells) == len(pointmaze_arena.FREE)  # never inside a wall
 
 
-def test_the_method_explores_fits_and_follows_in_the_maze():
+def test_the_method_explores_fits_and_follows_in_the_maze(pointmaze_arena):
     task = goalmap.make_task("pointmaze-goal")
     demos = task.demonstrate(3, seed=0)
     assert task.success(task.score(demos, demos.instruction_indices)).all()  # the corridor demonstrator
@@ -56,7 +68,7 @@ def test_the_method_explores_fits_and_follows_in_the_maze():
 
 
 @pytest.mark.slow
-def test_a_quick_sweep_runs_on_spawned_workers(tmp_path):
+def test_a_quick_sweep_runs_on_spawned_workers(pointmaze_arena, tmp_path):
     runs = plan_runs("data-efficiency", "quick", tasks=["pointmaze-goal"], methods=["ours", "bc"], seeds=[0])
     assert all(r.config["grid"] == [1_000, 2_000, 4_000] for r in runs)  # the quick grid, sized to 150-step episodes
     paths = run_sweep(runs, execute, results_dir=tmp_path, jobs=2, start_method="spawn", progress=False)

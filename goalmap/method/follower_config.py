@@ -8,7 +8,7 @@ from goalmap.core.checks import check_bool, check_choice, check_instance, check_
 from goalmap.method.cem import CEMConfig
 from goalmap.method.distance import DistanceConfig
 from goalmap.method.encoders import get_encoder
-from goalmap.method.goal_spaces import GOAL_SPACES
+from goalmap.method.goal_spaces import goal_space_names
 from goalmap.tasks.kinds import kind_spec
 
 SEARCHES = ("cem", "enumerate")
@@ -67,7 +67,7 @@ class FollowerConfig:
             settings[name] = {k: list(v) if isinstance(v, tuple) else v for k, v in value.items()}
         object.__setattr__(self, "encoders", settings)
         if self.goal_space is not None:
-            check_choice(self.goal_space, "goal_space", GOAL_SPACES)
+            check_choice(self.goal_space, "goal_space", goal_space_names())
         check_positive_int(self.goal_points, "goal_points")
         check_bool(self.enumerate_index, "enumerate_index")
         check_positive_int(self.enumerate_chunk, "enumerate_chunk")

@@ -13,18 +13,22 @@ The paper's follower learns ``Dist_phi(c, g)`` on goals and searches them
   spaced in time from ``o_0`` to ``o_T`` (``goal_points``), a richer
   hand-made summary.
 
-A :class:`GoalSpace` holds the buffer entries' goals in that space, the box
-the network and CEM work in, and the nearest-entry search of GSP.
+Each reading is a record (:class:`GoalSpaceKind`), registered by name
+(:func:`register_goal_space`); a :class:`GoalSpace` holds the buffer
+entries' goals in one of them, the box the network and CEM work in, and the
+nearest-entry search of GSP.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Callable
+
 import numpy as np
 from scipy.spatial import cKDTree
 
-GOAL_SPACES = ("task", "latent", "points")
-
-__all__ = ["GOAL_SPACES", "GoalSpace", "embed", "point_features"]
+__all__ = ["GOAL_SPACES", "GoalSpace", "GoalSpaceKind", "embed", "get_goal_space", "goal_space_names",
+           "point_features", "register_goal_space", "unregister_goal_space"]
 
 
 def point_features(trajectories, k: int) -> np.ndarray:
@@ -34,15 +38,78 @@ def point_features(trajectories, k: int) -> np.ndarray:
     return obs[np.arange(len(obs))[:, None], t].reshape(len(obs), k * obs.shape[-1])  # n = 0 gives (0, 2k)
 
 
+@dataclass(frozen=True)
+class GoalSpaceKind:
+    """One reading of "goal" (see the module docstring): how to embed trajectories, and the box of the goals."""
+
+    name: str
+    """Its name in ``FollowerConfig(goal_space=...)``."""
+    embed: Callable
+    """``embed(trajectories, *, task, encoder, points) -> (n, d)`` goals."""
+    bounds: Callable
+    """``bounds(goals, *, task, points) -> (low, high)``: the box of CEM and of ``Dist_phi``'s input scaling,
+    given the buffer's goals."""
+    origin: str = "ours"
+    """``"paper"`` or ``"ours"``."""
+    buffer_goals: bool = False
+    """Whether the buffer's own goals are this space's (GSP then searches with the buffer's own index)."""
+
+
+def _latent_box(h, *, task, points):
+    low, high = h.min(axis=0), h.max(axis=0)
+    pad = 0.05 * np.maximum(high - low, 1e-6)  # a margin, and never an empty side
+    return low - pad, high + pad
+
+
+def _points_box(goals, *, task, points):
+    low, high = task.obs_bounds
+    return np.tile(low, points), np.tile(high, points)
+
+
+_REGISTRY: dict[str, GoalSpaceKind] = {}
+
+
+def register_goal_space(kind: GoalSpaceKind, *, replace: bool = False) -> GoalSpaceKind:
+    """Add a goal space; returns it. ``FollowerConfig(goal_space=kind.name)`` then chooses it."""
+    if not isinstance(kind, GoalSpaceKind):
+        raise TypeError(f"kind must be a GoalSpaceKind, got {type(kind).__name__}")
+    if kind.name in _REGISTRY and _REGISTRY[kind.name] is not kind and not replace:
+        raise ValueError(f"a goal space named {kind.name!r} is already registered")
+    _REGISTRY[kind.name] = kind
+    return kind
+
+
+def unregister_goal_space(name: str) -> GoalSpaceKind:
+    """Remove the goal space ``name``; returns its record."""
+    return _REGISTRY.pop(get_goal_space(name).name)
+
+
+def get_goal_space(name: str) -> GoalSpaceKind:
+    """The goal space registered as ``name``."""
+    if name not in _REGISTRY:
+        raise ValueError(f"goal_space must be one of {goal_space_names()}, got {name!r}")
+    return _REGISTRY[name]
+
+
+def goal_space_names() -> tuple:
+    """The registered goal spaces' names."""
+    return tuple(_REGISTRY)
+
+
+register_goal_space(GoalSpaceKind("task", lambda tr, *, task, encoder, points: task.goals(tr),
+                                  lambda goals, *, task, points: task.goal_bounds, buffer_goals=True))
+register_goal_space(GoalSpaceKind("latent", lambda tr, *, task, encoder, points: encoder.encode(tr), _latent_box,
+                                  origin="paper"))
+register_goal_space(GoalSpaceKind("points", lambda tr, *, task, encoder, points: point_features(tr, points),
+                                  _points_box))
+
+#: The goal spaces of the library (others may be registered): the task's goal, the latent h, K points.
+GOAL_SPACES = goal_space_names()
+
+
 def embed(name: str, trajectories, *, task, encoder, points: int = 8) -> np.ndarray:
     """The goals of ``trajectories`` in the goal space ``name``."""
-    if name == "task":
-        return task.goals(trajectories)
-    if name == "latent":
-        return encoder.encode(trajectories)
-    if name == "points":
-        return point_features(trajectories, points)
-    raise ValueError(f"goal_space must be one of {GOAL_SPACES}, got {name!r}")
+    return get_goal_space(name).embed(trajectories, task=task, encoder=encoder, points=points)
 
 
 class GoalSpace:
@@ -63,17 +130,11 @@ class GoalSpace:
     @classmethod
     def of(cls, name: str, *, task, buffer, encoder, points: int = 8) -> "GoalSpace":
         """The goal space ``name`` over ``buffer`` (see the module docstring)."""
-        if name == "task":
-            return cls(name, buffer.goals, task.goal_bounds, buffer)
-        if name == "latent":
-            h = encoder.encode(buffer.trajectories())
-            low, high = h.min(axis=0), h.max(axis=0)
-            pad = 0.05 * np.maximum(high - low, 1e-6)  # a margin, and never an empty side
-            return cls(name, h, (low - pad, high + pad))
-        if name == "points":
-            low, high = task.obs_bounds
-            return cls(name, point_features(buffer.trajectories(), points), (np.tile(low, points), np.tile(high, points)))
-        raise ValueError(f"goal_space must be one of {GOAL_SPACES}, got {name!r}")
+        kind = get_goal_space(name)
+        if kind.buffer_goals:
+            return cls(name, buffer.goals, kind.bounds(buffer.goals, task=task, points=points), buffer)
+        goals = kind.embed(buffer.trajectories(), task=task, encoder=encoder, points=points)
+        return cls(name, goals, kind.bounds(goals, task=task, points=points))
 
     def embed(self, trajectories, *, task, encoder, points: int = 8) -> np.ndarray:
         """Goals of other trajectories (demonstrations, say) in this space."""

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from goalmap.envs import Budgets, get_environment, split_task_name
+from goalmap.envs import Budgets, environment_names, get_environment, split_task_name
 
 PROFILE_ENV = "GOALMAP_PROFILE"
 
@@ -57,7 +57,8 @@ class Profile:
     def budgets(self, task) -> Budgets:
         """The arena budgets of ``task`` (a Task, or a task or arena name) on this profile."""
         name = task if isinstance(task, str) else task.arena
-        return get_environment(split_task_name(name)[0]).budgets[self.name]
+        arena = name if name in environment_names() else split_task_name(name)[0]
+        return get_environment(arena).budgets[self.name]
 
     def explore_steps(self, task) -> int:
         """GEP budget of the chapters' exploration runs of ``task`` (a Task or a task name)."""
