@@ -175,6 +175,28 @@ def test_report_names_the_files_it_skips(tmp_path, capsys):
     assert f"{path}: quick-profile result" in out and f"{broken}: not valid" in out
 
 
+def test_the_report_lists_links_and_folders_under_results_and_still_writes_its_summary(tmp_path, capsys):
+    from goalmap.cli import main
+    from goalmap.experiments import execute, load_results, run_sweep
+
+    runs = plan_runs("data-efficiency", "quick", tasks=["masspoint-goal"], methods=["bc"], seeds=[0])
+    (path,) = run_sweep(runs, execute, results_dir=tmp_path, jobs=1, progress=False)
+    dangling = path.with_name("masspoint-goal-bc-s7-0000000000.json")
+    dangling.symlink_to(tmp_path / "nowhere.json")
+    folder = path.with_name("x.json")
+    folder.mkdir()
+    copy = tmp_path / "elsewhere.json"
+    copy.write_text(path.read_text())
+    linked = path.with_name("masspoint-goal-bc-s8-0000000000.json")
+    linked.symlink_to(copy)  # a link to a copy (which could be edited) outside the folder
+    assert main(["report", "--results", str(tmp_path)]) == 0  # before: FileNotFoundError, IsADirectoryError
+    out = capsys.readouterr().out
+    assert "skipped 4 results files" in out and (tmp_path / report.SUMMARY_FILE).is_file()
+    assert f"{dangling}: not valid" in out and "symbolic link" in out and f"{folder}: not valid" in out
+    with pytest.raises(ValueError, match="symbolic link"):
+        load_results(tmp_path, "data-efficiency")
+
+
 def test_robustness_report_reads_the_final_points(tmp_path, monkeypatch):
     assert report.robustness_report(tmp_path) == "No committed full run holds the robust evaluation yet."
 

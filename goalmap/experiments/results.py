@@ -139,8 +139,16 @@ def validate_result(data, *, path=None, run: Run | None = None) -> dict:
 
 
 def read_result(path, run: Run | None = None) -> dict:
-    """One results file, parsed and validated (:func:`validate_result`); ``ValueError`` naming it if not."""
+    """One results file, parsed and validated (:func:`validate_result`); ``ValueError`` naming it if not.
+
+    Only a plain file is read: a symbolic link (it could point at an edited copy anywhere) or a folder under a
+    results file's name is refused by name. A missing file is ``FileNotFoundError``.
+    """
     path = Path(path)
+    if path.is_symlink():
+        raise ValueError(f"{path}: a symbolic link, not a results file (results are read from plain files only)")
+    if path.is_dir():
+        raise ValueError(f"{path}: a folder, not a results file")
     try:
         data = json.loads(path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
