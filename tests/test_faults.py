@@ -326,3 +326,31 @@ def test_a_figure_that_fails_cannot_lose_the_follower(tmp_path, monkeypatch):
                   "--save", str(tmp_path / "run")])
     follower = goalmap.InstructionFollower.load(tmp_path / "run")  # saved whole before the figure
     assert follower.buffer.steps <= 2000 and (tmp_path / "run" / "scores.json").is_file()
+
+
+@pytest.mark.parametrize("argv, flag", [
+    (["follow", "masspoint-goal", "--budget-steps", "100", "--demos", "1", "--seed", str(2**64)], "--seed"),
+    (["follow", "masspoint-goal", "--budget-steps", "100", "--demos", "1", "--seed", "-1"], "--seed"),
+    (["experiment", "data-efficiency", "--dry-run", "--seeds", "0", "-1"], "--seeds"),
+    (["experiment", "data-efficiency", "--dry-run", "--seeds", str(2**32)], "--seeds"),
+])
+def test_seeds_out_of_range_are_refused_naming_the_flag(argv, flag, capsys, tmp_path):
+    from goalmap.cli import main
+
+    with pytest.raises(SystemExit) as exc:  # before: an OverflowError traceback, or a failure inside the run
+        main([*argv, "--save", str(tmp_path / "f")] if argv[0] == "follow" else [*argv, "--results", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and f"argument {flag}" in err and "[0, 2**32)" in err
+
+
+def test_seeds_out_of_range_are_refused_by_the_library():
+    from goalmap.core.checks import check_seed
+    from goalmap.experiments import plan_runs
+
+    with pytest.raises(ValueError, match=r"seed must lie in \[0, 2\*\*32\), got -1"):
+        plan_runs("data-efficiency", "quick", tasks=["masspoint-goal"], methods=["bc"], seeds=[-1])
+    with pytest.raises(ValueError, match="seed"):
+        check_seed(2**32)
+    assert check_seed(2**32 - 1) == 2**32 - 1
+    with pytest.raises(TypeError, match="seed"):
+        check_seed(True)

@@ -7,7 +7,7 @@ import json
 import os
 from pathlib import Path
 
-__all__ = ["FIGURE_SUFFIXES", "check_output_dir", "check_output_file", "points_arg", "positive_int"]
+__all__ = ["FIGURE_SUFFIXES", "check_output_dir", "check_output_file", "points_arg", "positive_int", "seed_arg"]
 
 
 def positive_int(text: str) -> int:
@@ -17,6 +17,17 @@ def positive_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value
+
+
+def seed_arg(text: str) -> int:
+    """A seed on the command line: an integer in ``[0, 2**32)``."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer seed in [0, 2**32), got {text!r}") from None
+    if not 0 <= value < 2**32:
+        raise argparse.ArgumentTypeError(f"expected an integer seed in [0, 2**32), got {value}")
     return value
 
 

@@ -8,7 +8,7 @@ import os
 import sys
 from pathlib import Path
 
-from goalmap.cli.args import check_output_dir, positive_int
+from goalmap.cli.args import check_output_dir, positive_int, seed_arg
 from goalmap.envs import task_names
 
 
@@ -35,7 +35,8 @@ def add_experiment_parser(sub) -> None:
                    help=f"tasks (default: all of the experiment's; {', '.join(task_names())})")
     p.add_argument("--method", nargs="+", dest="methods", default=None, metavar="METHOD",
                    help="methods (default: all of the experiment's, listed below)")
-    p.add_argument("--seeds", nargs="+", type=int, default=None, help="seeds (default: the profile's)")
+    p.add_argument("--seeds", nargs="+", type=seed_arg, default=None,
+                   help="seeds, each in [0, 2**32) (default: the profile's)")
     p.add_argument("--jobs", type=positive_int, default=None,
                    help="parallel runs (default: the core count; with --backend ray, the cluster's CPUs over "
                         "--cpus-per-run)")

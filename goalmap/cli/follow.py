@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from goalmap.cli.args import check_output_dir, check_output_file, points_arg, positive_int
+from goalmap.cli.args import check_output_dir, check_output_file, points_arg, positive_int, seed_arg
 from goalmap.core.tables import text_table
 from goalmap.envs import split_task_name, task_names
 
@@ -40,7 +40,7 @@ def add_follow_parser(sub) -> None:
     p.add_argument("--say", action="append", default=None, metavar="SENTENCE",
                    help="follow this typed English sentence (repeatable): prints the goal, the buffer entry and, "
                         "when known, the score against the instruction it was meant as")
-    p.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
+    p.add_argument("--seed", type=seed_arg, default=0, help="seed of every random draw, in [0, 2**32) (default 0)")
     p.add_argument("--search", choices=("cem", "enumerate"), default=None,
                    help="goal search: CEM then the nearest buffer goal, or enumeration (default: the task's "
                         "kind's, CEM on goal tasks and enumeration on trajectory tasks)")

@@ -28,9 +28,16 @@ def check_positive_int(value, name: str) -> int:
     return int(value)
 
 
+#: Seeds lie in ``[0, SEED_LIMIT)``: what NumPy's and torch's generators all take.
+SEED_LIMIT = 2**32
+
+
 def check_seed(value, name: str = "seed") -> int:
-    """A seed: any ``int`` (bools refused)."""
-    return check_int(value, name)
+    """A seed: an ``int`` in ``[0, 2**32)`` (bools refused), ``ValueError`` naming ``name`` otherwise."""
+    value = check_int(value, name)
+    if not 0 <= value < SEED_LIMIT:
+        raise ValueError(f"{name} must lie in [0, 2**32), got {value}")
+    return value
 
 
 def check_bool(value, name: str) -> bool:

@@ -43,6 +43,7 @@ from typing import Callable
 
 import numpy as np
 
+from goalmap.core.checks import check_seed
 from goalmap.core.io import write_json_atomic
 from goalmap.experiments.registry import config_dict, config_from_dict, get_experiment
 from goalmap.experiments.results import (
@@ -286,7 +287,7 @@ def plan_runs(name: str, profile: str, *, tasks=None, methods=None, seeds=None) 
     methods = _unique(methods or exp.methods, "method")
     if seeds is None:
         seeds = (exp.seeds or {}).get(profile, get_profile(profile).seeds)
-    seeds = _unique(seeds, "seed")
+    seeds = tuple(check_seed(s, "seed") for s in _unique(seeds, "seed"))  # in [0, 2**32), named if not
     for t in tasks:
         if t not in exp.task_names():
             raise ValueError(f"task must be one of {exp.task_names()}, got {t!r}")
