@@ -354,3 +354,42 @@ def test_seeds_out_of_range_are_refused_by_the_library():
     assert check_seed(2**32 - 1) == 2**32 - 1
     with pytest.raises(TypeError, match="seed"):
         check_seed(True)
+
+
+def test_a_save_onto_a_symlink_saves_into_its_target_and_keeps_the_link(saved, tmp_path):
+    task, follower, _ = saved
+    target, link = tmp_path / "target", tmp_path / "link"
+    target.mkdir()
+    link.symlink_to(target)
+    follower.save(link)  # before: the swap moved the link aside and rmtree refused it, after all the compute
+    assert link.is_symlink() and link.resolve() == target.resolve()
+    assert (target / "follower.json").is_file() and not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+    back = InstructionFollower.load(link)
+    assert np.array_equal(back.policy_for(task.instructions), follower.policy_for(task.instructions))
+    follower.save(link)  # again, onto the saved follower behind the link
+    assert link.is_symlink() and InstructionFollower.load(target).info == follower.info
+
+
+def test_booleans_are_not_coordinates(capsys):
+    from goalmap.cli import main
+
+    with pytest.raises(TypeError, match="booleans"):
+        goalmap.make_task("masspoint-goal", targets=[[True, False], [0.5, 0.5]])  # before: taken as (1, 0)
+    with pytest.raises(SystemExit) as exc:
+        main(["follow", "masspoint-goal", "--budget-steps", "100", "--demos", "1", "--targets", "[[true, false]]"])
+    assert exc.value.code == 2 and "argument --targets" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("key, value, what", [("buffer_steps", -100, "buffer_steps"),
+                                              ("buffer_entries", 2.5, "buffer_entries"),
+                                              ("goal_bounds", [[float("nan"), -1.0], [1.0, 1.0]], "goal_bounds")])
+def test_a_header_out_of_range_is_refused(saved, tmp_path, key, value, what):
+    import json
+
+    _, _, path = saved
+    copy = _copy(path, tmp_path)
+    header = json.loads((copy / "follower.json").read_text())
+    header["info"][key] = value  # before: loaded without an error
+    (copy / "follower.json").write_text(json.dumps(header))
+    with pytest.raises(ValueError, match=f"info.{what}"):
+        InstructionFollower.load(copy)

@@ -69,4 +69,11 @@ def points_arg(text: str) -> list:
         points = json.loads(text)
     except json.JSONDecodeError:
         raise argparse.ArgumentTypeError(f"expected a JSON list of [x, y] points, got {text!r}") from None
+    if _has_bool(points):
+        raise argparse.ArgumentTypeError(f"expected a JSON list of [x, y] points of numbers, got {text!r} "
+                                         f"(true and false are not coordinates)")
     return points
+
+
+def _has_bool(value) -> bool:
+    return isinstance(value, bool) or (isinstance(value, list) and any(_has_bool(v) for v in value))

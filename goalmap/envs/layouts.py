@@ -56,6 +56,12 @@ def validate_layout(
     (an episode would end before it began).
     """
     try:
+        flat = np.asarray(points, dtype=object).ravel()
+    except (TypeError, ValueError):  # a ragged list: refused below
+        flat = []
+    if any(isinstance(v, (bool, np.bool_)) for v in flat):
+        raise TypeError(f"{name} must hold numbers, not booleans, got {points!r}")
+    try:
         arr = np.array(points, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise TypeError(f"{name} must be an array of (x, y) points, got {points!r}") from exc

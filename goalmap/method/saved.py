@@ -15,6 +15,8 @@ without it is an unfinished save.
 from __future__ import annotations
 
 import json
+import math
+import os
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -51,6 +53,8 @@ def write_follower(path, *, buffer: Buffer, distance: DistanceFunction, encoder:
     that nothing else is ever replaced.
     """
     path = Path(path)
+    if path.is_symlink():  # save into the link's target: the link itself stays the user's
+        path = Path(os.path.realpath(path))
     if path.exists() and not path.is_dir():
         raise ValueError(f"path {path} exists and is not a directory")
     if path.is_dir() and any(path.iterdir()) and not (path / "follower.json").is_file():
@@ -74,6 +78,26 @@ def write_follower(path, *, buffer: Buffer, distance: DistanceFunction, encoder:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return path
+
+
+#: The sizes a saved follower's ``info`` records: each a non-negative integer where present.
+SIZES = ("n_instructions", "code_dim", "goal_dim", "param_dim", "n_demos", "buffer_entries", "buffer_steps")
+
+
+def check_info(info: dict, meta) -> None:
+    """Refuse an ``info`` whose sizes are not non-negative integers or whose goal bounds are not finite."""
+    for key in SIZES:
+        v = info.get(key)
+        if key in info and (isinstance(v, bool) or not isinstance(v, int) or v < 0):
+            raise ValueError(f"{meta} is inconsistent: info.{key} must be a non-negative integer, got {v!r}")
+    bounds = info.get("goal_bounds")
+    if bounds is not None:
+        try:
+            values = [float(x) for side in bounds for x in side]
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{meta} is inconsistent: info.goal_bounds must be two lists of numbers") from exc
+        if not all(math.isfinite(x) for x in values):
+            raise ValueError(f"{meta} is inconsistent: info.goal_bounds must be finite, got {bounds!r}")
 
 
 def read_follower(path) -> SavedFollower:
@@ -101,6 +125,7 @@ def read_follower(path) -> SavedFollower:
     for key in ("config", "info", "distance", "encoder") + (("files",) if header["version"] >= 2 else ()):
         if not isinstance(header.get(key), dict):
             raise ValueError(f"{meta} is inconsistent: {key!r} must be a JSON object, got {header.get(key)!r}")
+    check_info(header["info"], meta)
     for name, digest in header.get("files", {}).items():
         f = path / name
         if not f.is_file():
