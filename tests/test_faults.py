@@ -393,3 +393,18 @@ def test_a_header_out_of_range_is_refused(saved, tmp_path, key, value, what):
     (copy / "follower.json").write_text(json.dumps(header))
     with pytest.raises(ValueError, match=f"info.{what}"):
         InstructionFollower.load(copy)
+
+
+def test_a_version_1_header_is_refused_unless_asked_for(saved, tmp_path):
+    import json
+
+    task, follower, path = saved
+    copy = _copy(path, tmp_path)
+    header = json.loads((copy / "follower.json").read_text())
+    header["version"] = 1
+    del header["files"]  # version 1 had no digests: any distance.pt could be swapped in unseen
+    (copy / "follower.json").write_text(json.dumps(header))
+    with pytest.raises(ValueError, match="version 1"):  # before: loaded, digests skipped
+        InstructionFollower.load(copy)
+    back = InstructionFollower.load(copy, allow_version_1=True)  # an explicit choice
+    assert np.array_equal(back.policy_for(task.instructions), follower.policy_for(task.instructions))

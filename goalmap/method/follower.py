@@ -353,16 +353,17 @@ class InstructionFollower:
                               config=self.config, info=self.info)
 
     @classmethod
-    def load(cls, path, task=None, *, progress: bool = False) -> "InstructionFollower":
+    def load(cls, path, task=None, *, progress: bool = False, allow_version_1: bool = False) -> "InstructionFollower":
         """Read a follower written by :meth:`save` (:func:`goalmap.method.saved.read_follower`).
 
         ``FileNotFoundError`` for a missing directory or file, ``ValueError``
         for a truncated, corrupted or mismatched one: a file whose sha256 is
         not the one recorded, or weights that are not finite. With ``task``,
         also ``ValueError`` unless it is the task the follower was fitted on
-        (its name, layout, physics and instructions).
+        (its name, layout, physics and instructions). A version-1 save (no digests) only with
+        ``allow_version_1``.
         """
-        parts = read_follower(path)
+        parts = read_follower(path, allow_version_1=allow_version_1)
         follower = cls(parts.config, progress=progress)
         follower.info, follower.distance, follower.encoder = parts.info, parts.distance, parts.encoder
         follower.buffer = parts.buffer

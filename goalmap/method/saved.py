@@ -100,8 +100,11 @@ def check_info(info: dict, meta) -> None:
             raise ValueError(f"{meta} is inconsistent: info.goal_bounds must be finite, got {bounds!r}")
 
 
-def read_follower(path) -> SavedFollower:
+def read_follower(path, *, allow_version_1: bool = False) -> SavedFollower:
     """The parts of a follower written by :func:`write_follower`.
+
+    A version-1 file records no digests of its other files, so they could be swapped unseen: it is refused
+    unless ``allow_version_1``.
 
     ``FileNotFoundError`` for a missing directory or file, ``ValueError`` for
     a truncated, corrupted or mismatched one: a file whose sha256 is not the
@@ -122,6 +125,9 @@ def read_follower(path) -> SavedFollower:
     if header.get("version") not in (1, FORMAT_VERSION):
         raise ValueError(f"{meta} has format version {header.get('version')!r}; this goalmap reads "
                          f"versions 1 to {FORMAT_VERSION}")
+    if header["version"] == 1 and not allow_version_1:
+        raise ValueError(f"{meta} has format version 1, which records no digests of its files (they could have been "
+                         f"swapped): load it with allow_version_1=True if you trust it, and save it again")
     for key in ("config", "info", "distance", "encoder") + (("files",) if header["version"] >= 2 else ()):
         if not isinstance(header.get(key), dict):
             raise ValueError(f"{meta} is inconsistent: {key!r} must be a JSON object, got {header.get(key)!r}")
