@@ -375,9 +375,9 @@ def test_booleans_are_not_coordinates(capsys):
 
     with pytest.raises(TypeError, match="booleans"):
         goalmap.make_task("masspoint-goal", targets=[[True, False], [0.5, 0.5]])  # before: taken as (1, 0)
-    with pytest.raises(SystemExit) as exc:
-        main(["follow", "masspoint-goal", "--budget-steps", "100", "--demos", "1", "--targets", "[[true, false]]"])
-    assert exc.value.code == 2 and "argument --targets" in capsys.readouterr().err
+    assert main(["follow", "masspoint-goal", "--budget-steps", "100", "--demos", "1",
+                 "--targets", "[[true, false]]"]) == 2  # before any compute
+    assert "targets must hold numbers, not booleans" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("key, value, what", [("buffer_steps", -100, "buffer_steps"),

@@ -173,6 +173,7 @@ class InstructionEnv(gym.Env):
         # the rest of the route once at the waypoint: ||waypoint - target|| (0 for goal tasks)
         self._leg = np.linalg.norm(way - tgt, axis=1) if self._is_traj else np.zeros(len(tgt))
         self._cd = task.controller_dim
+        self._position = task.environment.position  # None: the observation is the position
         self._buf = np.zeros(self.observation_space.shape, np.float32)  # [observation | code | phase]
 
     # The current target: the waypoint until passed, then the target.
@@ -211,7 +212,7 @@ class InstructionEnv(gym.Env):
         self._t = 0
         self._passed = False
         observed, info = self.env.reset(seed=seed)
-        pos = self.task.position_of(observed)
+        pos = observed if self._position is None else self._position(observed)
         c = self._current()
         info.update(instruction=self.instruction, passed_waypoint=False,
                     dist_current=math.hypot(float(pos[0]) - c[0], float(pos[1]) - c[1]))
@@ -219,7 +220,7 @@ class InstructionEnv(gym.Env):
 
     def step(self, action):
         observed, _, terminated, truncated, info = self.env.step(action)
-        pos = self.task.position_of(observed)
+        pos = observed if self._position is None else self._position(observed)
         self._t += 1
         # the book, chapter 5 (ours): -||pos - current target||, before the switch at this step
         c = self._current()

@@ -7,6 +7,8 @@ import json
 import os
 from pathlib import Path
 
+from goalmap.core.checks import check_seed
+
 __all__ = ["FIGURE_SUFFIXES", "check_output_dir", "check_output_file", "points_arg", "positive_int", "seed_arg"]
 
 
@@ -21,14 +23,11 @@ def positive_int(text: str) -> int:
 
 
 def seed_arg(text: str) -> int:
-    """A seed on the command line: an integer in ``[0, 2**32)``."""
+    """A seed on the command line: an integer in ``[0, 2**32)`` (:func:`goalmap.core.checks.check_seed`)."""
     try:
-        value = int(text)
+        return check_seed(int(text))
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected an integer seed in [0, 2**32), got {text!r}") from None
-    if not 0 <= value < 2**32:
-        raise argparse.ArgumentTypeError(f"expected an integer seed in [0, 2**32), got {value}")
-    return value
 
 
 #: Figure formats ``--figure`` accepts (Matplotlib's Agg and vector backends).
@@ -69,11 +68,4 @@ def points_arg(text: str) -> list:
         points = json.loads(text)
     except json.JSONDecodeError:
         raise argparse.ArgumentTypeError(f"expected a JSON list of [x, y] points, got {text!r}") from None
-    if _has_bool(points):
-        raise argparse.ArgumentTypeError(f"expected a JSON list of [x, y] points of numbers, got {text!r} "
-                                         f"(true and false are not coordinates)")
-    return points
-
-
-def _has_bool(value) -> bool:
-    return isinstance(value, bool) or (isinstance(value, list) and any(_has_bool(v) for v in value))
+    return points  # checked as a layout by make_task (goalmap.envs.layouts.validate_layout)

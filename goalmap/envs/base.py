@@ -148,10 +148,6 @@ class Environment:
         """The ``(low, high)`` axis limits that show the whole arena."""
         return -(1 + self.margin) * self.half_width, (1 + self.margin) * self.half_width
 
-    def demo_config_for(self, kind: str) -> DemoConfig:
-        """The demonstrator's imperfection on tasks of ``kind``."""
-        return self.demo_config[kind] if isinstance(self.demo_config, dict) else self.demo_config
-
     @property
     def task_names(self) -> tuple:
         """The names of this arena's tasks: ``<name>-goal``, ``<name>-traj``."""

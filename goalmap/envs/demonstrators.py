@@ -149,16 +149,14 @@ def demonstrate_one(env, act, aims: list[np.ndarray], cfg: DemoConfig, rng, seed
     return np.asarray(observations, dtype=np.float32), np.asarray(actions, dtype=np.float32)
 
 
-def demonstrate(demonstrator: Demonstrator | Environment, env, kind: str, instructions, cfg: DemoConfig, rng,
+def demonstrate(demonstrator: Demonstrator, env, kind: str, instructions, cfg: DemoConfig, rng,
                 *, max_steps: int, act_dim: int, position=None) -> Demos:
-    """Demonstrations of ``instructions``, a list of ``(index, waypoint or None, target)``, by ``demonstrator``
-    (a :class:`Demonstrator`, or an arena's record for its own).
+    """Demonstrations of ``instructions``, a list of ``(index, waypoint or None, target)``, by ``demonstrator``.
 
     ``env`` is a Gymnasium environment of the demonstrator's arena for tasks
     of ``kind``; every random draw comes from ``rng``, in row order. ``position(obs)``: the position in an
     observation (:attr:`goalmap.envs.Environment.position`; ``None``: the observation is one).
     """
-    steer = demonstrator.steer if isinstance(demonstrator, Demonstrator) else demonstrator.demonstrator
     n, T = len(instructions), max_steps
     obs = np.zeros((n, T + 1, 2), np.float32)
     actions = np.zeros((n, T, act_dim), np.float32)
@@ -169,7 +167,7 @@ def demonstrate(demonstrator: Demonstrator | Environment, env, kind: str, instru
         aims = [tgt + rng.uniform(-cfg.target_jitter, cfg.target_jitter, 2)]
         if way is not None:
             aims.insert(0, way + rng.uniform(-cfg.waypoint_jitter, cfg.waypoint_jitter, 2))
-        act = steer(env.unwrapped, kind, way, tgt)
+        act = demonstrator.steer(env.unwrapped, kind, way, tgt)
         seen = None if observed is None else []
         o, a = demonstrate_one(env, act, aims, cfg, rng, seed=int(rng.integers(2**31)), position=position, seen=seen)
         L = len(a)

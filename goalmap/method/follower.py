@@ -43,7 +43,7 @@ from goalmap.method.follower_config import SEARCHES, FollowerConfig
 from goalmap.method.goal_index import GoalIndex
 from goalmap.method.goal_spaces import GoalSpace, embed
 from goalmap.method.inputs import check_buffer, demo_trajectories
-from goalmap.method.saved import FORMAT_NAME, FORMAT_VERSION, read_follower, write_follower  # noqa: F401
+from goalmap.method.saved import read_follower, write_follower
 
 
 @dataclass

@@ -5,7 +5,7 @@ out its controllers, the follower and the baselines learn from its
 demonstrations and are scored by its metric (the README). A task's name is
 ``<environment>-<kind>``: an arena registered in :mod:`goalmap.envs` and a
 kind of task, ``goal`` (reach a target) or ``traj`` (pass a waypoint, then
-reach a target). What differs between the kinds is in :data:`KIND_SPECS`;
+reach a target). What differs between the kinds is in :data:`goalmap.tasks.kinds.KIND_SPECS`;
 what differs between arenas is in their records.
 """
 
@@ -24,7 +24,7 @@ from goalmap.core.timing import phase
 from goalmap.core.trajectories import Demos, Trajectories
 from goalmap.envs import DemoConfig, get_environment, split_task_name, task_names
 from goalmap.envs.demonstrators import demonstrate, get_demonstrator
-from goalmap.tasks.kinds import KIND_SPECS, RANDOM_BINARY_DIM, KindSpec, onehot_codes, random_binary_codes  # noqa: F401
+from goalmap.tasks.kinds import kind_spec, onehot_codes, random_binary_codes
 from goalmap.tasks.rollouts import reference_rollout
 
 INSTRUCTION_SETS = ("onehot", "random-binary", "english")
@@ -76,7 +76,7 @@ class Task:
         """Size of what a controller observes (the arena's observation; the position, or more)."""
         self.act_dim = probe.action_space.shape[0]
         self.success_threshold = self.environment.success_threshold
-        spec = KIND_SPECS[self.kind]
+        spec = kind_spec(self.kind)
         self.goal_dim = spec.goal_dim
         if self.environment.bounds is None:  # the square of the observation space
             half = float(probe.observation_space.high[0])
