@@ -21,8 +21,9 @@ from goalmap.core.trajectories import Demos, Trajectories
 from goalmap.core.version import __version__
 from goalmap.envs import Environment, register_environment
 from goalmap.envs.adapter import from_gymnasium
+from goalmap.envs import human  # noqa: F401  (registers the human-like demonstrators)
 from goalmap.envs.demonstrators import Demonstrator, register_demonstrator
-from goalmap.method import autoencoder, keypoints  # noqa: F401  (register the "gru-autoencoder" and "key-points" encoders)
+from goalmap.method import autoencoder, keypoints, via  # noqa: F401  (register the encoders of those names)
 from goalmap.method.buffer import Buffer
 from goalmap.method.encoders import register_encoder
 from goalmap.method.exploration import GEPConfig, explore, random_search

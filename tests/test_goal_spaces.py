@@ -292,7 +292,7 @@ def test_goal_spaces_are_records_and_a_new_one_is_registered():
         unregister_goal_space,
     )
 
-    assert GOAL_SPACES == ("task", "latent", "points") and get_goal_space("latent").origin == "paper"
+    assert GOAL_SPACES == ("task", "latent", "points", "via") and get_goal_space("latent").origin == "paper"
     task = goalmap.make_task("masspoint-goal")
     buffer = explore(task, 600, seed=0)
     # a goal space of one's own: the end point mirrored (a toy), chosen by name in FollowerConfig

@@ -80,10 +80,12 @@ class Demos(Trajectories):
     """Optional ``(n, max_steps + 1, controller_dim)``: what the demonstrator's controller observed, in an
     arena whose observations hold more than the position (:attr:`goalmap.envs.Environment.position`); ``obs``
     are the positions. Only behaviour cloning reads them."""
+    tries: np.ndarray | None = field(default=None)
+    """Optional ``(n,)``: how many tries each row took (a demonstrator that redoes a missed demonstration)."""
 
     def subset(self, idx) -> "Demos":
         extra = {name: None if getattr(self, name) is None else np.asarray(getattr(self, name))[idx]
-                 for name in ("codes", "sentences", "observed")}
+                 for name in ("codes", "sentences", "observed", "tries")}
         return Demos(self.obs[idx], self.lengths[idx], self.instruction_indices[idx], self.actions[idx], **extra)
 
     def trajectories(self) -> Trajectories:

@@ -50,6 +50,12 @@ class Demonstrator:
     """Its constants beyond :attr:`config`, JSON-ready: recorded with every result (a run's id changes with them)."""
     description: str = ""
     """One line: what it does."""
+    retries: int = 0
+    """How many times a demonstration that misses (its score above the arena's success threshold) is redone, as
+    a person discards a failed try; the last try is kept whatever it scores. ``Demos.tries`` counts them."""
+    draws: bool = False
+    """Whether it varies from one demonstration to the next by draws of its own: ``steer`` then takes the
+    demonstrations' random generator as a fifth argument, ``steer(env, kind, waypoint, target, rng)``."""
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name:
@@ -163,13 +169,21 @@ def demonstrate(demonstrator: Demonstrator, env, kind: str, instructions, cfg: D
     lengths = np.zeros(n, np.int64)
     idx = np.array([k for k, _, _ in instructions], dtype=np.int64)
     observed = None if position is None else np.zeros((n, T + 1, env.observation_space.shape[0]), np.float32)
+    tries = np.ones(n, np.int64)
+    threshold = get_environment(demonstrator.arena).success_threshold if demonstrator.retries else None
     for row, (_, way, tgt) in enumerate(instructions):
         aims = [tgt + rng.uniform(-cfg.target_jitter, cfg.target_jitter, 2)]
         if way is not None:
             aims.insert(0, way + rng.uniform(-cfg.waypoint_jitter, cfg.waypoint_jitter, 2))
-        act = demonstrator.steer(env.unwrapped, kind, way, tgt)
-        seen = None if observed is None else []
-        o, a = demonstrate_one(env, act, aims, cfg, rng, seed=int(rng.integers(2**31)), position=position, seen=seen)
+        for attempt in range(demonstrator.retries + 1):
+            extra = (rng,) if demonstrator.draws else ()
+            act = demonstrator.steer(env.unwrapped, kind, way, tgt, *extra)
+            seen = None if observed is None else []
+            o, a = demonstrate_one(env, act, aims, cfg, rng, seed=int(rng.integers(2**31)), position=position,
+                                   seen=seen)
+            tries[row] = attempt + 1
+            if attempt == demonstrator.retries or _followed(o, way, tgt, threshold):
+                break
         L = len(a)
         obs[row, : L + 1], actions[row, :L], lengths[row] = o, a, L
         if observed is not None:
@@ -177,4 +191,17 @@ def demonstrate(demonstrator: Demonstrator, env, kind: str, instructions, cfg: D
     pad_after_end(obs, lengths)
     if observed is not None:
         pad_after_end(observed, lengths)
-    return Demos(obs, lengths, idx, actions, observed=observed)
+    return Demos(obs, lengths, idx, actions, observed=observed, tries=tries)
+
+
+def _followed(obs, waypoint, target, threshold) -> bool:
+    """Whether one demonstration's positions ``(L + 1, 2)`` follow its instruction within ``threshold``."""
+    from goalmap.core import metrics
+
+    L = np.array([len(obs) - 1])
+    if waypoint is None:
+        score = metrics.goal_score(obs[None], L, np.asarray(target, dtype=np.float64)[None])
+    else:
+        score = metrics.traj_score(obs[None], L, np.asarray(waypoint, dtype=np.float64)[None],
+                                   np.asarray(target, dtype=np.float64)[None])
+    return bool(score[0] <= threshold)

@@ -60,6 +60,9 @@ class Selection:
     """``(m,)`` ``Dist_phi(c, goals)``."""
     cem: CEMResult | None = None
     """The CEM run (``search="cem"`` only)."""
+    entry_goals: np.ndarray | None = None
+    """``(m, goal_dim)`` the goal of the chosen entries that GSP matched (the nearest to ``g*``, or the one
+    enumerated; on a relabelled buffer, the pair of its path that was matched)."""
 
 
 class InstructionFollower:
@@ -161,7 +164,8 @@ class InstructionFollower:
                                                                   config=enc_config, seed=seed, fit=fit)
         self.buffer = buffer
         self.space = GoalSpace.of(self.config.goal_space, task=task, buffer=buffer, encoder=self.encoder,
-                                  points=self.config.goal_points)
+                                  points=self.config.goal_points, relabel=self.config.relabel,
+                                  stride=self.config.relabel_stride)
         self._fit_distance(task, demo_tr, idx, seed, init=None if warm_start is None else warm_start.distance,
                            demo_codes=demo_codes)
         return self
@@ -180,13 +184,18 @@ class InstructionFollower:
 
     def _fit_distance(self, task, demo_tr, idx, seed, init=None, demo_codes=None):
         codes = np.asarray(task.instructions, dtype=np.float64)
-        demo_h, goal_h = self.encoder.encode(demo_tr), self.encoder.encode(self.buffer.trajectories())  # f(tau)
-        # an encoder that compares trajectories its own way gives Dist_phi's targets itself
-        targets = (self.encoder.pair_distances(demo_tr, self.buffer.trajectories()) if self.encoder.compares_pairs
-                   else None)
+        demo_h = self.encoder.encode(demo_tr)  # f(tau)
+        if self.config.relabel or self.config.near_demos:
+            goals, goal_h, targets = self._training_goals(task, demo_h, seed), None, None
+            goal_h = goals  # the "via" space is f's own: a goal is what a trajectory that reached it encodes to
+        else:
+            goals, goal_h = self.space.goals, self.encoder.encode(self.buffer.trajectories())
+            # an encoder that compares trajectories its own way gives Dist_phi's targets itself
+            targets = (self.encoder.pair_distances(demo_tr, self.buffer.trajectories()) if self.encoder.compares_pairs
+                       else None)
         if init is not None and (init.goal_dim != self.space.dim or init.code_dim != codes.shape[1]):
             init = None  # another instruction set or goal space: nothing to start from
-        self.distance = fit_distance(codes[idx] if demo_codes is None else demo_codes, demo_h, self.space.goals, goal_h,
+        self.distance = fit_distance(codes[idx] if demo_codes is None else demo_codes, demo_h, goals, goal_h,
                                      self.space.bounds, config=self.config.distance, seed=seed, progress=self.progress,
                                      init=init, targets=targets)
         self.info = {
@@ -198,6 +207,27 @@ class InstructionFollower:
             "buffer_steps": int(self.buffer.steps), "task": task.identity(),
             **({} if demo_codes is None else {"demo_codes": "own"}),  # each demo's own code (Demos.codes)
         }
+
+    def _training_goals(self, task, demo_goals, seed: int) -> np.ndarray:
+        """``Dist_phi``'s training goals in the ``"via"`` space (ours): a seeded sample of the buffer's
+        (relabelled) goals and, for :attr:`FollowerConfig.near_demos`, Gaussian draws around the
+        demonstrations' goals (:func:`goalmap.method.via.near_goals`)."""
+        from goalmap.method.via import near_goals
+
+        cfg = self.config
+        if self.encoder.latent_dim != self.space.dim:
+            raise ValueError(f"relabel and near_demos need an encoder whose output is the goal space's "
+                             f"({self.space.dim}-D), got {self.encoder.name!r} ({self.encoder.latent_dim}-D)")
+        rng = np.random.default_rng([seed, 0x4D])
+        n_near = int(round(cfg.near_demos * cfg.distance_goals))
+        n_buffer = cfg.distance_goals - n_near
+        pool = self.space.goals
+        rows = np.sort(rng.choice(len(pool), n_buffer, replace=False)) if len(pool) > n_buffer else np.arange(len(pool))
+        parts = [np.asarray(pool[rows], dtype=np.float64)]
+        if n_near:
+            sigma = cfg.near_sigma * task.environment.half_width
+            parts.append(near_goals(demo_goals, n_near, sigma, rng))
+        return np.concatenate(parts)
 
     def fit_distance(self, task, demos, *, seed: int = 0) -> "InstructionFollower":
         """Retrain ``Dist_phi`` only, for ``task``'s (new) instruction set, keeping the encoder and buffer.
@@ -242,6 +272,9 @@ class InstructionFollower:
         name, bounds = self.config.goal_space, self.distance.bounds
         if name == "task":
             return GoalSpace(name, buffer.goals, bounds, buffer)
+        if self.config.relabel:
+            return GoalSpace.of(name, task=None, buffer=buffer, encoder=self.encoder, relabel=True,
+                                stride=self.config.relabel_stride, bounds=bounds)
         goals = embed(name, buffer.trajectories(), task=None, encoder=self.encoder, points=self.config.goal_points)
         return GoalSpace(name, goals, bounds)
 
@@ -279,8 +312,10 @@ class InstructionFollower:
         codes = self._check_codes(codes)
         if search == "cem":
             res = self.goals_for(codes, seed=seed, record=record)
-            idx = self.space.nearest(res.goals)  # GSP: the entry whose goal is nearest g*
-            return Selection(self.buffer.params[idx].copy(), idx, res.goals, res.objective, res)
+            rows = self.space.nearest_rows(res.goals)  # GSP: the entry whose goal is nearest g*
+            idx = self.space.entry_of(rows)
+            return Selection(self.buffer.params[idx].copy(), idx, res.goals, res.objective, res,
+                             np.asarray(self.space.goals[rows], dtype=np.float64))
         # GSP by enumeration: argmin_i Dist_phi(c, g_i) over the buffer's goals
         unique, inverse = np.unique(codes, axis=0, return_inverse=True)  # equal codes, equal answers
         inverse = np.ravel(inverse)
@@ -293,8 +328,10 @@ class InstructionFollower:
             scores = self.distance.pairwise(unique, self.space.goals)
             idx = np.argmin(scores, axis=1)
             best = scores[np.arange(len(unique)), idx]
-        idx, best = idx[inverse], best[inverse]
-        return Selection(self.buffer.params[idx].copy(), idx, self.space.goals[idx].copy(), best)
+        rows, best = idx[inverse], best[inverse]
+        idx = self.space.entry_of(rows)
+        chosen = np.asarray(self.space.goals[rows], dtype=np.float64)
+        return Selection(self.buffer.params[idx].copy(), idx, chosen, best, None, chosen.copy())
 
     def goal_index(self) -> GoalIndex:
         """The branch-and-bound index of the buffer's goals for ``Dist_phi`` (built on first use, then kept)."""

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, is_dataclass, replace
+from dataclasses import asdict, dataclass, field, fields, is_dataclass, replace
 
 from goalmap.core.checks import check_bool, check_choice, check_instance, check_positive_int
 from goalmap.method.cem import CEMConfig
@@ -40,6 +40,20 @@ class FollowerConfig:
     kind's (:data:`goalmap.tasks.kinds.KIND_SPECS`)."""
     goal_points: int = 8
     """Points per trajectory of the ``"points"`` goal space."""
+    relabel: bool = False
+    """Hindsight relabelling of the buffer (ours; ``"via"`` goal space only): every pair ``(o_t, o_t')``,
+    ``t <= t'``, of each stored path counts as a goal its entry reached (:func:`goalmap.method.via.relabel`)."""
+    relabel_stride: int = 1
+    """Steps between the relabelled points of a path (1: every step)."""
+    near_demos: float = 0.0
+    """Fraction of ``Dist_phi``'s training goals drawn near the demonstrations' goals (ours; ``"via"`` only):
+    Gaussian around a demonstration's goal, the rest from the buffer's goals, so that ``Dist_phi`` is accurate
+    where its minimum lies."""
+    near_sigma: float = 0.05
+    """Standard deviation of those draws, as a fraction of the arena's half-width."""
+    distance_goals: int = 20_000
+    """``Dist_phi``'s training goals when the buffer is relabelled or goals are drawn near the demonstrations
+    (a seeded sample of the relabelled goals, plus the draws)."""
     distance: DistanceConfig = field(default_factory=DistanceConfig)
     """``Dist_phi``'s architecture and training (Algorithm 1)."""
     cem: CEMConfig = field(default_factory=CEMConfig)
@@ -69,12 +83,29 @@ class FollowerConfig:
         if self.goal_space is not None:
             check_choice(self.goal_space, "goal_space", goal_space_names())
         check_positive_int(self.goal_points, "goal_points")
+        check_bool(self.relabel, "relabel")
+        check_positive_int(self.relabel_stride, "relabel_stride")
+        check_positive_int(self.distance_goals, "distance_goals")
+        for name in ("near_demos", "near_sigma"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
+                raise ValueError(f"{name} must be a non-negative number, got {value!r}")
+        if not self.near_demos < 1:
+            raise ValueError(f"near_demos must lie in [0, 1), got {self.near_demos!r}")
+        if (self.relabel or self.near_demos) and self.goal_space not in (None, "via"):
+            raise ValueError(f"relabel and near_demos need goal_space='via', got goal_space={self.goal_space!r}")
         check_bool(self.enumerate_index, "enumerate_index")
         check_positive_int(self.enumerate_chunk, "enumerate_chunk")
 
     def to_dict(self) -> dict:
-        """The settings as a JSON-ready nested dict."""
-        return asdict(self)
+        """The settings as a JSON-ready nested dict. Fields added after results were committed
+        (:data:`LATER_FIELDS`) appear only where they differ from their defaults, so that a run's settings,
+        and its id, stay what they were."""
+        d = asdict(self)
+        for name in LATER_FIELDS:
+            if d[name] == _DEFAULTS[name]:
+                del d[name]
+        return d
 
     @classmethod
     def from_dict(cls, d: dict) -> "FollowerConfig":
@@ -99,8 +130,13 @@ class FollowerConfig:
                 "encoder_config": None if cfg is None else asdict(cfg)}
 
     def encoder_for(self, task) -> str:
-        """The encoder's name for ``task``: :attr:`encoder`, or the task's default."""
-        return self.encoder if self.encoder is not None else task.encoder
+        """The encoder's name for ``task``: :attr:`encoder`, or the ``"via"`` goal space's own (``"via-point"``:
+        ``Dist_phi`` then regresses Eq. (2) in that space), or the task's default."""
+        if self.encoder is not None:
+            return self.encoder
+        if self.for_task(task).goal_space == "via":
+            return "via-point"
+        return task.encoder
 
     def encoder_config(self, name: str):
         """The settings of encoder ``name``: its ``Config`` with :attr:`encoders` ``[name]`` applied."""
@@ -114,3 +150,9 @@ class FollowerConfig:
             return cls.Config(**overrides)
         except TypeError as exc:
             raise ValueError(f"encoders[{name!r}] holds settings {cls.Config.__name__} does not have: {exc}") from exc
+
+
+#: Fields of :class:`FollowerConfig` added after results were committed (the 4-D goal space's): recorded only
+#: when set (:meth:`FollowerConfig.to_dict`).
+LATER_FIELDS = ("relabel", "relabel_stride", "near_demos", "near_sigma", "distance_goals")
+_DEFAULTS = {f.name: f.default for f in fields(FollowerConfig) if f.name in LATER_FIELDS}

@@ -12,6 +12,12 @@ The paper's follower learns ``Dist_phi(c, g)`` on goals and searches them
 - ``"points"`` (ours, a control): ``K`` points of the trajectory, equally
   spaced in time from ``o_0`` to ``o_T`` (``goal_points``), a richer
   hand-made summary.
+- ``"via"`` (the paper's 4-D space of an intermediate point and the target,
+  section 4.1.4, with ours the rule that reads the intermediate point from the
+  trajectory, :mod:`goalmap.method.via`): ``(v, o_T)``. With
+  ``FollowerConfig(relabel=True)`` (ours) the buffer holds every pair
+  ``(o_t, o_t')``, ``t <= t'``, of each path as a goal that entry reached
+  (hindsight relabelling), and GSP returns the entry of the nearest one.
 
 Each reading is a record (:class:`GoalSpaceKind`), registered by name
 (:func:`register_goal_space`); a :class:`GoalSpace` holds the buffer
@@ -103,6 +109,20 @@ register_goal_space(GoalSpaceKind("latent", lambda tr, *, task, encoder, points:
 register_goal_space(GoalSpaceKind("points", lambda tr, *, task, encoder, points: point_features(tr, points),
                                   _points_box))
 
+
+def _via_embed(tr, *, task, encoder, points):
+    from goalmap.method.via import via_goals
+
+    return via_goals(tr)
+
+
+def _via_box(goals, *, task, points):
+    low, high = task.obs_bounds
+    return np.tile(low, 2), np.tile(high, 2)
+
+
+register_goal_space(GoalSpaceKind("via", _via_embed, _via_box, origin="paper"))
+
 #: The goal spaces of the library (others may be registered): the task's goal, the latent h, K points.
 GOAL_SPACES = goal_space_names()
 
@@ -120,21 +140,36 @@ class GoalSpace:
     network's input scaling.
     """
 
-    def __init__(self, name: str, goals: np.ndarray, bounds, buffer=None):
+    def __init__(self, name: str, goals: np.ndarray, bounds, buffer=None, entries=None):
         self.name = name
-        self.goals = np.asarray(goals, dtype=np.float64)
+        self.goals = np.asarray(goals, dtype=np.float32 if entries is not None else np.float64)
         self.bounds = tuple(np.asarray(b, dtype=np.float64) for b in bounds)
+        self.entries = None if entries is None else np.asarray(entries, dtype=np.int64)
+        """``(n_goals,)``: the buffer entry of each goal row, for a relabelled buffer (``None``: row ``i`` is
+        entry ``i``)."""
         self._buffer = buffer  # the task space searches with the buffer's own index
         self._tree = None
 
     @classmethod
-    def of(cls, name: str, *, task, buffer, encoder, points: int = 8) -> "GoalSpace":
-        """The goal space ``name`` over ``buffer`` (see the module docstring)."""
+    def of(cls, name: str, *, task, buffer, encoder, points: int = 8, relabel: bool = False,
+           stride: int = 1, bounds=None) -> "GoalSpace":
+        """The goal space ``name`` over ``buffer`` (see the module docstring); ``relabel``: every pair of
+        each path's positions as a goal (``"via"`` only), at ``stride`` steps; ``bounds``: the box to keep
+        (a loaded follower's), instead of the kind's."""
         kind = get_goal_space(name)
+        if relabel:
+            from goalmap.method.via import relabel as relabelled
+
+            if name != "via":
+                raise ValueError(f"relabel needs the goal space 'via' (pairs of positions), got {name!r}")
+            goals, entries = relabelled(buffer.trajectories(), stride=stride)
+            box = bounds if bounds is not None else kind.bounds(goals, task=task, points=points)
+            return cls(name, goals, box, entries=entries)
         if kind.buffer_goals:
-            return cls(name, buffer.goals, kind.bounds(buffer.goals, task=task, points=points), buffer)
+            box = bounds if bounds is not None else kind.bounds(buffer.goals, task=task, points=points)
+            return cls(name, buffer.goals, box, buffer)
         goals = kind.embed(buffer.trajectories(), task=task, encoder=encoder, points=points)
-        return cls(name, goals, kind.bounds(goals, task=task, points=points))
+        return cls(name, goals, bounds if bounds is not None else kind.bounds(goals, task=task, points=points))
 
     def embed(self, trajectories, *, task, encoder, points: int = 8) -> np.ndarray:
         """Goals of other trajectories (demonstrations, say) in this space."""
@@ -144,11 +179,20 @@ class GoalSpace:
     def dim(self) -> int:
         return self.goals.shape[1]
 
-    def nearest(self, query) -> np.ndarray:
-        """``(m,)``: the buffer entry whose goal is nearest each row of ``query`` (Euclidean)."""
+    def entry_of(self, rows) -> np.ndarray:
+        """The buffer entries of goal ``rows``."""
+        rows = np.asarray(rows, dtype=np.int64)
+        return rows if self.entries is None else self.entries[rows]
+
+    def nearest_rows(self, query) -> np.ndarray:
+        """``(m,)``: the goal row nearest each row of ``query`` (Euclidean)."""
         query = np.asarray(query, dtype=np.float64)
         if self._buffer is not None:
             return self._buffer.nearest(query, k=1)[1][:, 0]
         if self._tree is None:
             self._tree = cKDTree(self.goals)
         return np.asarray(self._tree.query(query, k=1)[1], dtype=np.int64).reshape(len(query))
+
+    def nearest(self, query) -> np.ndarray:
+        """``(m,)``: the buffer entry whose goal is nearest each row of ``query`` (Euclidean)."""
+        return self.entry_of(self.nearest_rows(query))

@@ -142,7 +142,7 @@ def say(follower, task, sentence: str, *, search: str | None = None, seed: int =
     if meant is not None:
         score = float(task.score(trajectory, np.array([meant]))[0])
         success = bool(task.success(score))
-    return Said(sentence, sel.goals[0], int(sel.index[0]), follower.space.goals[int(sel.index[0])].copy(),
+    return Said(sentence, sel.goals[0], int(sel.index[0]), np.asarray(sel.entry_goals[0]).copy(),
                 task.goals(trajectory)[0], read_as, meant, how, score, success, trajectory)
 
 

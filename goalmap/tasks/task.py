@@ -317,9 +317,7 @@ class Task:
         cfg = config or self.demo_config
         key = (json.dumps(self.identity(), sort_keys=True), n, int(seed), repr(cfg), self.demonstrator.name)
         if key in _DEMOS:  # the same seeded draw again (a sweep's runs share their demonstrations): a copy
-            d = _DEMOS[key]
-            return Demos(d.obs.copy(), d.lengths.copy(), d.instruction_indices.copy(), d.actions.copy(),
-                         observed=None if d.observed is None else d.observed.copy())
+            return _copy_demos(_DEMOS[key])
         rng = np.random.default_rng(seed)
         env = self.make_env()
         idx = np.repeat(np.arange(self.n_instructions), n)
@@ -330,8 +328,7 @@ class Task:
         env.close()
         while len(_DEMOS) >= _DEMOS_KEPT:
             _DEMOS.pop(next(iter(_DEMOS)))
-        _DEMOS[key] = Demos(demos.obs.copy(), demos.lengths.copy(), demos.instruction_indices.copy(),
-                            demos.actions.copy(), observed=None if demos.observed is None else demos.observed.copy())
+        _DEMOS[key] = _copy_demos(demos)
         return demos
 
     # -- identity -----------------------------------------------------------------------
@@ -383,3 +380,9 @@ def make_task(name, *, targets=None, waypoints=None, action_space="default",
     """
     return Task(name, targets=targets, waypoints=waypoints, action_space=action_space,
                 instruction_set=instruction_set, seed=seed, demonstrator=demonstrator)
+
+
+def _copy_demos(d: Demos) -> Demos:
+    copy = lambda a: None if a is None else a.copy()  # noqa: E731
+    return Demos(d.obs.copy(), d.lengths.copy(), d.instruction_indices.copy(), d.actions.copy(),
+                 observed=copy(d.observed), tries=copy(d.tries))

@@ -43,6 +43,9 @@ from goalmap.tasks import make_task
 
 _LATENT = {"goal_space": "latent", "search": "enumerate"}
 _SHAPE = {"focus_fraction": 0.5, "focus_points": 8}
+#: The 4-D goal space read from the trajectory (issue of the trajectory tasks): the two-leg rule's ``(v, o_T)``,
+#: the buffer relabelled in hindsight, half of ``Dist_phi``'s training goals near the demonstrations'.
+_VIA = {"goal_space": "via", "search": "enumerate", "relabel": True, "near_demos": 0.5}
 
 #: T1's variants, in the order of its table (records: :mod:`goalmap.method.variants`). ``ours`` here is the
 #: paper's goal ``(o_mid, o_T)`` searched by CEM (the library's default before T1), T1's own record; the
@@ -60,6 +63,13 @@ RECORDS = {v.name: v for v in (
                              exploration=_SHAPE, color="#7b4173")),
     register_variant(Variant("ours-latent-finefocus", "ours, latent h, GEP focused by shape, finer", follower=_LATENT,
                              exploration={**_SHAPE, "focus_noise": 0.03}, color="#d6616b")),
+    register_variant(Variant("ours-via-plain", "ours, (v, o_T), CEM", follower={"goal_space": "via", "search": "cem"},
+                             color="#bcbd22")),
+    register_variant(Variant("ours-via", "ours, (v, o_T) relabelled", follower=_VIA, color="#2ca02c")),
+    register_variant(Variant("ours-via-cem", "ours, (v, o_T) relabelled, CEM", follower={**_VIA, "search": "cem"},
+                             color="#98df8a")),
+    register_variant(Variant("ours-via-shapefocus", "ours, (v, o_T) relabelled, GEP focused by shape", follower=_VIA,
+                             exploration=_SHAPE, color="#1f5f1f")),
 )}
 
 #: T1's methods, in order.
@@ -94,10 +104,10 @@ def _follower_config(method: str, profile: str):
     return follower_config(profile, **variant(method).follower)
 
 
-def variant_settings(task_name: str, method: str, profile: str) -> dict:
+def variant_settings(task_name: str, method: str, profile: str, demonstrator: str | None = None) -> dict:
     """Every setting of a T1 run (as :func:`goalmap.experiments.catalog.definitions.method_settings`)."""
 
-    task = make_task(task_name)
+    task = make_task(task_name, demonstrator=demonstrator)
     out = {"task": task.identity(),
            "demonstrator": task.demonstrator_identity,
            "follower": _follower_config(method, profile).resolved(task),
@@ -146,6 +156,47 @@ TRAJECTORY_GOALS = register_experiment(Experiment(
              "full": TrajectoryGoalsConfig()},
     methods=tuple(VARIANTS), runner=run_trajectory_goals, chapter="notebooks/04_following_instructions",
     tasks=("masspoint-traj", "reacher-traj"), settings=variant_settings, in_report=False,
+))
+
+
+@dataclass(frozen=True)
+class HumanDemosConfig(TrajectoryGoalsConfig):
+    """T1 with the human-like demonstrator (:mod:`goalmap.envs.human`) in place of the scripted one."""
+
+    demonstrator_kind: str = "human"
+    """Which demonstrator: ``"<arena>-human"`` on each arena."""
+
+
+def _human(task_name: str) -> str:
+    from goalmap.envs import split_task_name
+
+    return f"{split_task_name(task_name)[0]}-human"
+
+
+def run_human_demos(task_name: str, method: str, seed: int, profile: str, cfg: HumanDemosConfig) -> list:
+    """A T1 run with the arena's human-like demonstrator."""
+    from goalmap.experiments.catalog.curves import follower_curve
+
+    variant(method)
+    task = make_task(task_name, demonstrator=_human(task_name))
+    demos = task.demonstrate(cfg.demos_per_instruction, seed)
+    buffer = explore_variant(task, method, max(cfg.grid), demos, seed)
+    return follower_curve(task, buffer, demos, cfg.grid, seed, profile, config=_follower_config(method, profile),
+                          extra=oracle_of(task))
+
+
+def human_settings(task_name: str, method: str, profile: str) -> dict:
+    """Every setting of a T1h run: T1's, with the human-like demonstrator."""
+    return variant_settings(task_name, method, profile, demonstrator=_human(task_name))
+
+
+HUMAN_DEMOS = register_experiment(Experiment(
+    name="trajectory-goals-human", label="T1h", title="Goal spaces on the trajectory tasks, human-like demonstrations",
+    paper="ours", x_label="GEP environment steps",
+    configs={"quick": HumanDemosConfig(grid=(500, 1_000, 2_000), demos_per_instruction=3),
+             "full": HumanDemosConfig()},
+    methods=tuple(VARIANTS), runner=run_human_demos, chapter="notebooks/04_following_instructions",
+    tasks=("masspoint-traj", "reacher-traj"), settings=human_settings, in_report=False,
 ))
 
 
