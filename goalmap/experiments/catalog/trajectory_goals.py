@@ -28,6 +28,26 @@ seeds' 95% interval is out; ties (within 0.005) go to the cheaper variant
 applies it ("worse by more than the interval": the 200k mean exceeds the
 100k mean by more than the half-width of the 100k mean's 95% interval, on
 either task).
+
+**The second round (the 4-D goal space read from the trajectory).** Four
+variants were added, all ours, on the paper's 4-D goal space ``(v, o_T)``
+with the intermediate point ``v`` read from the path by the two-leg rule
+(:mod:`goalmap.method.via`), and the human-like demonstrators
+(:mod:`goalmap.envs.human`), with which every variant, old and new, is run again
+(experiment T1h, ``trajectory-goals-human``):
+
+- ``ours-via-plain``: ``(v, o_T)``, ``Dist_phi`` on the buffer's own ``(v, o_T)``, CEM then the nearest;
+- ``ours-via``: ``(v, o_T)`` on the buffer relabelled in hindsight (every pair ``(o_t, o_t')``, ``t <= t'``),
+  half of ``Dist_phi``'s training goals drawn near the demonstrations', by enumeration;
+- ``ours-via-cem``: the same searched by CEM;
+- ``ours-via-shapefocus``: ``ours-via`` on the buffer of the GEP focused by shape.
+
+The rule of the second round, written before any of its runs was read:
+:func:`pick_default` as above, applied to T1h's runs on the selection seeds
+5 to 9 only (:data:`SELECTION_SEEDS`), over every variant that has run there
+on both tasks, with :data:`CHEAPER_FIRST` (the ``(v, o_T)`` variants, which fit no
+autoencoder, first). The reported seeds 0 to 4 are then shown with the pick;
+the first round's pick stands until the second round's runs are complete.
 """
 
 from __future__ import annotations
@@ -265,9 +285,22 @@ def budget_cells(row: dict, budgets) -> list[str]:
     return cells
 
 
-#: Tie-breaking of :func:`pick_default`: cheaper first (no focus before focus, enumeration before CEM).
-CHEAPER_FIRST = ("ours-latent", "ours-points", "ours", "ours-latent-cem", "ours-latent-focus",
+#: Tie-breaking of :func:`pick_default`: cheaper first (no autoencoder before one, no relabelling before it, no
+#: focus before focus, enumeration before CEM).
+CHEAPER_FIRST = ("ours-via-plain", "ours-via", "ours-via-cem", "ours-via-shapefocus",
+                 "ours-latent", "ours-points", "ours", "ours-latent-cem", "ours-latent-focus",
                  "ours-latent-shapefocus", "ours-latent-finefocus")
+#: The variants of T1's first round (the rule picked among them; the chapter's first table).
+FIRST_ROUND = ("ours", "ours-latent", "ours-latent-cem", "ours-points", "ours-latent-focus",
+               "ours-latent-shapefocus", "ours-latent-finefocus")
+#: Seeds on which the second round's rule chooses (never reported), and the seeds reported.
+SELECTION_SEEDS = (5, 6, 7, 8, 9)
+REPORTED_SEEDS = (0, 1, 2, 3, 4)
+
+
+def on_seeds(records: list, seeds, methods=None) -> list:
+    """The ``records`` of ``seeds`` (and of ``methods``, if given)."""
+    return [r for r in records if r["seed"] in seeds and (methods is None or r["method"] in methods)]
 TIE = 0.005
 """Variants whose mean score is within this of the best are tied."""
 
