@@ -60,3 +60,15 @@ def test_cli_follow_writes_a_video(tmp_path, capsys):
     assert main(["follow", "masspoint-goal", "--budget-steps", "1500", "--demos", "1", "--quiet",
                  "--video", str(tmp_path / "v.mp4")]) == 2
     assert "--video" in capsys.readouterr().err
+
+
+def test_path_frames_draw_given_paths_growing_step_by_step():
+    from goalmap.plots.animation import path_frames
+
+    task = goalmap.make_task("masspoint-traj")
+    demos = task.demonstrate(1, seed=0)
+    frames = path_frames(task, demos.obs[:2], demos.instruction_indices[:2], size=64, columns=2, hold=3)
+    assert frames.shape == (demos.obs.shape[1] + 3, 64, 2 * 64 + 4, 3) and frames.dtype == np.uint8
+    assert not np.array_equal(frames[0], frames[-1]) and np.array_equal(frames[-1], frames[-4])
+    with pytest.raises(ValueError, match="one row per instruction"):
+        path_frames(task, demos.obs[:2], [0], size=64)

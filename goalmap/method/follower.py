@@ -42,8 +42,9 @@ from goalmap.method.encoders import Encoder, get_encoder
 from goalmap.method.follower_config import SEARCHES, FollowerConfig
 from goalmap.method.goal_index import GoalIndex
 from goalmap.method.goal_spaces import GoalSpace, embed
-from goalmap.method.inputs import check_buffer, demo_trajectories
+from goalmap.method.inputs import check_buffer, check_warm_start, demo_trajectories
 from goalmap.method.saved import read_follower, write_follower
+from goalmap.method.via import training_goals
 
 
 @dataclass
@@ -149,7 +150,7 @@ class InstructionFollower:
         demo_tr, idx = demo_trajectories(task, demos)
         demo_codes = own_codes(demos, task.code_dim)
         if warm_start is not None:
-            self._check_warm_start(warm_start, buffer)
+            check_warm_start(warm_start, InstructionFollower, self.config, buffer)
         name = self.config.encoder_for(task)  # f_goal(tau) = o_T, f_traj, or the one the config names
         cls = get_encoder(name)
         init = {}
@@ -170,24 +171,15 @@ class InstructionFollower:
                            demo_codes=demo_codes)
         return self
 
-    def _check_warm_start(self, warm: "InstructionFollower", buffer: Buffer) -> None:
-        """Refuse a warm start that could carry data ``buffer`` does not hold, or another config."""
-        if not isinstance(warm, InstructionFollower) or not warm.fitted:
-            raise TypeError("warm_start must be a fitted InstructionFollower or None")
-        if warm.config != self.config:
-            raise ValueError("warm_start must have the same FollowerConfig as this follower")
-        n = len(warm.buffer)
-        if n > len(buffer) or not (np.array_equal(warm.buffer.params, buffer.params[:n])
-                                   and np.array_equal(warm.buffer.obs, buffer.obs[:n])):
-            raise ValueError("warm_start must be fitted on a prefix of this buffer (a smaller budget of the same "
-                             "exploration): anything else could leak data this fit has not seen")
-
     def _fit_distance(self, task, demo_tr, idx, seed, init=None, demo_codes=None):
         codes = np.asarray(task.instructions, dtype=np.float64)
         demo_h = self.encoder.encode(demo_tr)  # f(tau)
         if self.config.relabel or self.config.near_demos:
-            goals, goal_h, targets = self._training_goals(task, demo_h, seed), None, None
-            goal_h = goals  # the "via" space is f's own: a goal is what a trajectory that reached it encodes to
+            if self.encoder.latent_dim != self.space.dim:
+                raise ValueError(f"relabel and near_demos need an encoder whose output is the goal space's "
+                                 f"({self.space.dim}-D), got {self.encoder.name!r} ({self.encoder.latent_dim}-D)")
+            goals = training_goals(self.space.goals, demo_h, self.config, task.environment.half_width, seed)
+            goal_h, targets = goals, None  # the "via" space is f's own: a goal is what a path that reached it encodes to
         else:
             goals, goal_h = self.space.goals, self.encoder.encode(self.buffer.trajectories())
             # an encoder that compares trajectories its own way gives Dist_phi's targets itself
@@ -207,27 +199,6 @@ class InstructionFollower:
             "buffer_steps": int(self.buffer.steps), "task": task.identity(),
             **({} if demo_codes is None else {"demo_codes": "own"}),  # each demo's own code (Demos.codes)
         }
-
-    def _training_goals(self, task, demo_goals, seed: int) -> np.ndarray:
-        """``Dist_phi``'s training goals in the ``"via"`` space (ours): a seeded sample of the buffer's
-        (relabelled) goals and, for :attr:`FollowerConfig.near_demos`, Gaussian draws around the
-        demonstrations' goals (:func:`goalmap.method.via.near_goals`)."""
-        from goalmap.method.via import near_goals
-
-        cfg = self.config
-        if self.encoder.latent_dim != self.space.dim:
-            raise ValueError(f"relabel and near_demos need an encoder whose output is the goal space's "
-                             f"({self.space.dim}-D), got {self.encoder.name!r} ({self.encoder.latent_dim}-D)")
-        rng = np.random.default_rng([seed, 0x4D])
-        n_near = int(round(cfg.near_demos * cfg.distance_goals))
-        n_buffer = cfg.distance_goals - n_near
-        pool = self.space.goals
-        rows = np.sort(rng.choice(len(pool), n_buffer, replace=False)) if len(pool) > n_buffer else np.arange(len(pool))
-        parts = [np.asarray(pool[rows], dtype=np.float64)]
-        if n_near:
-            sigma = cfg.near_sigma * task.environment.half_width
-            parts.append(near_goals(demo_goals, n_near, sigma, rng))
-        return np.concatenate(parts)
 
     def fit_distance(self, task, demos, *, seed: int = 0) -> "InstructionFollower":
         """Retrain ``Dist_phi`` only, for ``task``'s (new) instruction set, keeping the encoder and buffer.

@@ -52,3 +52,17 @@ def demo_trajectories(task, demos):
     if not np.all(np.isfinite(obs)):
         raise ValueError("demos.obs must be finite")
     return Trajectories(obs, lengths), idx
+
+
+def check_warm_start(warm, cls, config, buffer) -> None:
+    """Refuse a warm start that is not a fitted ``cls``, could carry data ``buffer`` does not hold, or has
+    another ``config``."""
+    if not isinstance(warm, cls) or not warm.fitted:
+        raise TypeError("warm_start must be a fitted InstructionFollower or None")
+    if warm.config != config:
+        raise ValueError("warm_start must have the same FollowerConfig as this follower")
+    n = len(warm.buffer)
+    if n > len(buffer) or not (np.array_equal(warm.buffer.params, buffer.params[:n])
+                               and np.array_equal(warm.buffer.obs, buffer.obs[:n])):
+        raise ValueError("warm_start must be fitted on a prefix of this buffer (a smaller budget of the same "
+                         "exploration): anything else could leak data this fit has not seen")

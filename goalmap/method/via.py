@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["intermediate_points", "near_goals", "relabel", "relabelled_count", "via_goals"]
+__all__ = ["intermediate_points", "near_goals", "relabel", "relabelled_count", "training_goals", "via_goals"]
 
 
 def _segment_sq(p, a, b):
@@ -125,6 +125,21 @@ def near_goals(centres, n: int, sigma, rng) -> np.ndarray:
     centres = np.asarray(centres, dtype=np.float64)
     pick = rng.integers(len(centres), size=n)
     return centres[pick] + rng.normal(0.0, 1.0, size=(n, centres.shape[1])) * np.asarray(sigma, dtype=np.float64)
+
+
+def training_goals(pool, demo_goals, config, half_width: float, seed: int) -> np.ndarray:
+    """``Dist_phi``'s training goals in the ``"via"`` space (ours): a seeded sample of ``pool`` (the buffer's
+    relabelled goals) and, for ``config.near_demos`` (a :class:`~goalmap.method.follower_config.FollowerConfig`),
+    Gaussian draws around ``demo_goals`` of standard deviation ``config.near_sigma * half_width``
+    (:func:`near_goals`); ``config.distance_goals`` in all."""
+    rng = np.random.default_rng([seed, 0x4D])
+    n_near = int(round(config.near_demos * config.distance_goals))
+    n_pool = config.distance_goals - n_near
+    rows = np.sort(rng.choice(len(pool), n_pool, replace=False)) if len(pool) > n_pool else np.arange(len(pool))
+    parts = [np.asarray(pool[rows], dtype=np.float64)]
+    if n_near:
+        parts.append(near_goals(demo_goals, n_near, config.near_sigma * half_width, rng))
+    return np.concatenate(parts)
 
 
 def _register_encoder():

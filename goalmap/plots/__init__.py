@@ -12,6 +12,7 @@ backend, headless included. The notebooks make the figures
 - :mod:`~goalmap.plots.exploration`: goals and exploration curves (chapter 2).
 - :mod:`~goalmap.plots.follower`: heat maps, CEM, reconstructions, followed
   instructions (chapters 3 and 4).
+- :mod:`~goalmap.plots.intermediate`: the 4-D goal space read from the trajectory (chapter 4).
 - :mod:`~goalmap.plots.experiments`: the experiments' figures (chapters 6 to 9).
 """
 
@@ -49,6 +50,7 @@ from goalmap.plots.follower import (
     draw_training_curves,
     goal_grid,
 )
+from goalmap.plots.intermediate import draw_distance_map, draw_relabelled, draw_two_leg_fit
 from goalmap.plots.style import (
     ARENA_COLORS,
     METHOD_COLORS,
@@ -64,6 +66,7 @@ from goalmap.plots.style import (
 
 __all__ = [
     "ARENA_COLORS", "METHOD_COLORS", "METHOD_LABELS", "VARIANT_COLORS", "arena_limits", "draw_arena", "draw_cem_iterations",
+    "draw_distance_map", "draw_relabelled", "draw_two_leg_fit",
     "draw_experiment_panel", "draw_exploration_snapshots", "draw_followed", "draw_goal_metric", "draw_goals",
     "draw_heatmap", "draw_instruction_panels", "draw_oracle", "draw_picks", "draw_reconstructions", "draw_score_bars", "draw_seed_curve",
     "draw_traj_metric", "draw_trajectories", "draw_training_curves", "figure_experiment",

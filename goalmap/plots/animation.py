@@ -22,7 +22,7 @@ import numpy as np
 
 from goalmap.envs.drawing import draw_arena, instruction_colors
 
-__all__ = ["ANIMATION_SUFFIXES", "animation_bytes", "follow_frames", "save_animation"]
+__all__ = ["ANIMATION_SUFFIXES", "animation_bytes", "follow_frames", "path_frames", "save_animation"]
 
 ANIMATION_SUFFIXES = (".gif", ".webp")
 
@@ -154,7 +154,25 @@ def follow_frames(task, params, instructions=None, *, size: int = 200, columns: 
         panels = _reacher_panels(task, qpos, instructions, size, 4 if substeps is None else substeps)
     else:
         panels = _masspoint_panels(task, obs, instructions, size, 1 if substeps is None else substeps)
-    frames, n = panels.shape[:2]
+    return _tile(panels, columns, hold)
+
+
+def path_frames(task, obs, instructions, *, size: int = 200, columns: int = 5, substeps: int | None = None,
+                hold: int = 8) -> np.ndarray:
+    """Frames, as :func:`follow_frames`, of given paths ``obs`` ``(n, T + 1, 2)`` (demonstrations, say) drawn in
+    ``task``'s arena, row ``k`` for instruction ``instructions[k]``."""
+    obs = np.asarray(obs, dtype=np.float64)
+    instructions = np.asarray(instructions)
+    if obs.ndim != 3 or obs.shape[2] != 2 or len(obs) != len(instructions):
+        raise ValueError(f"obs must be (n, T + 1, 2) with one row per instruction ({len(instructions)}), "
+                         f"got {obs.shape}")
+    default = 4 if obs.shape[1] <= 20 else 1
+    return _tile(_masspoint_panels(task, obs, instructions, size, default if substeps is None else substeps),
+                 columns, hold)
+
+
+def _tile(panels, columns, hold):
+    frames, n, size = panels.shape[:3]
     cols = min(columns, n)
     rows = int(np.ceil(n / cols))
     gap = 4
