@@ -3,6 +3,7 @@
 import pytest
 
 from goalmap.core.io import write_json_atomic
+from goalmap.experiments.results import stamp
 from goalmap.experiments import PROJECT_ROOT, plan_runs
 from goalmap.report import report
 
@@ -14,10 +15,10 @@ def _write(tmp_path, experiment, task, curves):
             continue
         pts = [{"steps": x, "score": y * (1 + 0.01 * run.seed), "success": float(y <= 0.05), "demos": k + 1}
                for k, (x, y) in enumerate(curves[run.method])]
-        write_json_atomic(run.path(tmp_path), {
+        write_json_atomic(run.path(tmp_path), stamp({
             "experiment": experiment, "task": task, "method": run.method, "seed": run.seed, "profile": "full",
             "config": run.config, "settings": run.settings, "curve": pts, "goalmap_version": "0",
-            "wall_time_s": 1.0, "run_id": run.run_id})
+            "wall_time_s": 1.0, "run_id": run.run_id}))
 
 
 GRID = [1_000, 10_000, 100_000]
@@ -173,6 +174,24 @@ def test_report_names_the_files_it_skips(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "skipped 2 results files" in out
     assert f"{path}: quick-profile result" in out and f"{broken}: not valid" in out
+
+
+def test_a_result_edited_by_hand_is_not_counted_and_the_report_says_so(tmp_path, capsys):
+    import json
+
+    from goalmap.cli import main
+
+    _write(tmp_path, "data-efficiency", "reacher-goal", {"ppo": list(zip(GRID, (0.5, 0.2, 0.01)))})
+    records, _ = report.load_full_results(tmp_path)
+    assert len(records["data-efficiency"]) == 5
+    path = sorted((tmp_path / "data-efficiency").glob("*ppo-s0-*.json"))[0]
+    data = json.loads(path.read_text())
+    data["curve"][0]["score"] = 0.001  # valid JSON, a number changed
+    path.write_text(json.dumps(data))
+    records, missing = report.load_full_results(tmp_path)
+    assert records["data-efficiency"] == [] and ("reacher-goal", "ppo", 4, 5) in missing["data-efficiency"]
+    assert main(["report", "--results", str(tmp_path)]) == 0
+    assert f"{path}: not valid: " in capsys.readouterr().out
 
 
 def test_the_report_lists_links_and_folders_under_results_and_still_writes_its_summary(tmp_path, capsys):

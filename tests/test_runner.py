@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from goalmap.experiments.results import stamp
 from goalmap.experiments.runner import Run, SweepError, load_results, run_sweep, validate_result
 
 SCRIPT = textwrap.dedent(
@@ -73,9 +74,9 @@ def test_killed_sweep_resumes_without_loss_or_duplicates(tmp_path):
     assert seeds == list(range(8))
 
 
-GOOD = {"experiment": "e", "task": "t", "method": "m", "seed": 0, "profile": "quick", "config": {},
-        "curve": [{"steps": 1, "score": 0.1, "scores": [0.1]}], "goalmap_version": "0", "wall_time_s": 1.0,
-        "run_id": Run("e", "t", "m", 0, "quick", {}).run_id}
+GOOD = stamp({"experiment": "e", "task": "t", "method": "m", "seed": 0, "profile": "quick", "config": {},
+              "curve": [{"steps": 1, "score": 0.1, "scores": [0.1]}], "goalmap_version": "0", "wall_time_s": 1.0,
+              "run_id": Run("e", "t", "m", 0, "quick", {}).run_id})
 
 
 @pytest.mark.parametrize("broken, why", [
@@ -83,6 +84,8 @@ GOOD = {"experiment": "e", "task": "t", "method": "m", "seed": 0, "profile": "qu
     ({"curve": []}, "empty"), ({"curve": [{"steps": 1, "score": float("nan")}]}, "finite"),
     ({"curve": [{"steps": 1, "score": 0.1, "scores": [0.1, float("inf")]}]}, "finite"),
     ({"task": "other"}, "run id"), ({"config": {"budget": 2}}, "run id"), ({"provenance": "x"}, "provenance"),
+    ({"curve": [{"steps": 1, "score": 0.001, "scores": [0.001]}]}, "does not match its digest"),
+    ({"wall_time_s": 2.0}, "does not match its digest"), ({"digest": None}, "no digest"),
 ])
 def test_schema_rejects_bad_records(broken, why):
     validate_result(dict(GOOD))
@@ -104,6 +107,14 @@ def test_a_bad_file_is_named_and_moved_aside_then_rerun(tmp_path):
         run_sweep(runs, _fn, results_dir=tmp_path, jobs=1, progress=False)
     assert json.loads(path.read_text())["curve"] == json.loads(good)["curve"]  # recomputed
     assert path.with_name(path.name + ".corrupt").exists()  # the bad file, kept aside
+    edited = json.loads(good)
+    edited["curve"][0]["score"] = 0.001  # a number edited by hand, in valid JSON
+    path.write_text(json.dumps(edited))
+    with pytest.raises(ValueError, match="does not match its digest"):
+        load_results(tmp_path, "toy")
+    with pytest.warns(UserWarning, match="to be run again"):  # not skipped as finished: recomputed
+        run_sweep(runs, _fn, results_dir=tmp_path, jobs=1, progress=False)
+    assert json.loads(path.read_text())["curve"] == json.loads(good)["curve"]
     edited = json.loads(good)
     edited["task"] = "masspoint-goal"  # filed under another run
     path.write_text(json.dumps(edited))

@@ -54,7 +54,7 @@ def record_run(run, fn: Callable, cache_dir: str | None) -> dict:
     """Execute ``fn(run)`` and return the run's record (its curve, timings and provenance), unwritten."""
     from goalmap.core import fit_cache
     from goalmap.core.version import __version__
-    from goalmap.experiments.results import provenance, validate_result
+    from goalmap.experiments.results import provenance, stamp, validate_result
 
     timing.reset()
     before = dict(fit_cache.STATS)
@@ -70,7 +70,7 @@ def record_run(run, fn: Callable, cache_dir: str | None) -> dict:
         "wall_time_s": wall, "phases": phases, "provenance": provenance(),
         **({"fit_cache": used} if any(used.values()) else {}),
     }
-    return validate_result(record)
+    return validate_result(stamp(record))
 
 
 def _failure(exc: BaseException) -> str:

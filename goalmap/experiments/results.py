@@ -5,9 +5,13 @@ hashes all of these, so a changed config makes a new run. A finished run is
 the JSON file ``results/<experiment>/<run-id>.json``. Every file is checked
 when it is read (:func:`read_result`): the schema, a non-empty curve of
 finite scores, and the run id, which must be the hash of the fields the file
-holds and the name it is filed under. A file that fails names itself in the
-error; the sweep runner moves it aside (:func:`quarantine`) and runs it
-again.
+holds and the name it is filed under, and the file's **digest**: the
+sha256 of everything else it holds (curve, settings, provenance, times;
+:func:`content_digest`), which :func:`stamp` writes into every new result. A
+number edited by hand, in valid JSON, no longer matches it. A file that fails
+names itself in the error; the sweep runner moves it aside
+(:func:`quarantine`) and runs it again, and ``goalmap report`` lists it as not
+counted.
 
 Each new result also records its provenance (:func:`provenance`): the hash
 of the library's code, the git commit when run from a checkout, the versions
@@ -92,6 +96,17 @@ def curve_point(steps, scores, task, **extra) -> dict:
             "scores": scores.tolist(), **extra}
 
 
+def content_digest(data: dict) -> str:
+    """The sha256 of a results record without its ``digest`` field (its JSON, keys sorted)."""
+    body = {k: v for k, v in data.items() if k != "digest"}
+    return hashlib.sha256(json.dumps(body, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
+def stamp(record: dict) -> dict:
+    """``record`` with its ``digest`` (:func:`content_digest`): what every results file holds."""
+    return {**{k: v for k, v in record.items() if k != "digest"}, "digest": content_digest(record)}
+
+
 def _finite(x) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
@@ -102,8 +117,9 @@ def validate_result(data, *, path=None, run: Run | None = None) -> dict:
     The schema (:data:`RESULT_KEYS`), a non-empty curve whose points hold
     finite ``steps`` and ``score`` (and finite per-instruction ``scores``),
     a run id that is the hash of the record's own fields, the file name
-    ``<run id>.json`` when ``path`` is given, and the fields of ``run`` when
-    given (the run it was filed for).
+    ``<run id>.json`` when ``path`` is given, the fields of ``run`` when
+    given (the run it was filed for), and the digest of its content
+    (:func:`content_digest`).
     """
     where = f"{path}: " if path is not None else ""
 
@@ -135,6 +151,11 @@ def validate_result(data, *, path=None, run: Run | None = None) -> dict:
         fail(f"the file is named {Path(path).name!r} but holds the run {data['run_id']!r}")
     if run is not None and expected != run.run_id:
         fail(f"the file holds the run {expected!r}, not {run.run_id!r}")
+    if not isinstance(data.get("digest"), str):
+        fail("the result has no digest of its content (a file written before digests, or one whose digest was "
+             "removed): it is not counted")
+    if data["digest"] != content_digest(data):
+        fail("its content does not match its digest: a number or setting was changed after the run wrote it")
     return data
 
 

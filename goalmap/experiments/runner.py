@@ -248,7 +248,7 @@ def run_sweep(runs: list[Run], fn: Callable[[Run], list], *, results_dir="result
                 running.pop(r.run_id)
                 try:
                     if record is not None:
-                        write_json_atomic(r.path(results_dir), record)
+                        write_json_atomic(r.path(results_dir), record)  # stamped with its digest
                     else:
                         failures[r.run_id] = error
                         tqdm.write(f"run {r.run_id} ({r.experiment}, {r.task}, {r.method}, seed {r.seed}) "
