@@ -408,3 +408,43 @@ def test_a_version_1_header_is_refused_unless_asked_for(saved, tmp_path):
         InstructionFollower.load(copy)
     back = InstructionFollower.load(copy, allow_version_1=True)  # an explicit choice
     assert np.array_equal(back.policy_for(task.instructions), follower.policy_for(task.instructions))
+
+
+_SAVER = """
+import sys
+from goalmap.method.follower import InstructionFollower
+src, dst, n = sys.argv[1], sys.argv[2], int(sys.argv[3])
+follower = InstructionFollower.load(src)
+for _ in range(n):
+    follower.save(dst)
+"""
+
+
+def test_a_load_during_saves_returns_one_whole_save_or_refuses(saved, tmp_path):
+    """Probe 3: two processes saving two followers to one folder, a third loading in a loop: every load is
+    one whole save (its weights and buffer from the same save), and none is refused (before: 9 false errors
+    and one mix in 5,855 loads)."""
+    task, follower, path = saved
+    other = InstructionFollower(FAST).fit(task, explore(task, 1_000, seed=1), task.demonstrate(2, seed=1), seed=1)
+    other_path = other.save(tmp_path / "other")
+    whole = {(len(f.buffer), float(f.distance.net.out.bias.detach())) for f in (follower, other)}
+    assert len(whole) == 2
+    dst = tmp_path / "shared"
+    follower.save(dst)
+    script = tmp_path / "saver.py"
+    script.write_text(_SAVER)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    savers = [subprocess.Popen([sys.executable, str(script), str(src), str(dst), "40"], env=env)
+              for src in (path, other_path)]
+    loads, refused = 0, []
+    while any(p.poll() is None for p in savers) or loads < 20:
+        try:
+            got = InstructionFollower.load(dst)
+        except (ValueError, FileNotFoundError) as exc:
+            refused.append(str(exc))
+            continue
+        loads += 1
+        assert (len(got.buffer), float(got.distance.net.out.bias.detach())) in whole  # never a mix
+    assert all(p.wait() == 0 for p in savers)
+    assert not refused, refused[:3]
+    assert InstructionFollower.load(dst).fitted  # the folder ends with one whole save

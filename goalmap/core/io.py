@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import io
 import json
 import os
 import shutil
@@ -167,17 +168,45 @@ def torch_save_atomic(state_dict: dict, path: Path) -> None:
         torch.save(state_dict, f)
 
 
-def torch_load_state(path: Path) -> dict:
-    """A state dict saved with :func:`torch_save_atomic`, read with ``weights_only=True``; finite weights only."""
+def read_dir_once(path) -> dict:
+    """``{name: bytes}`` of every plain file in the folder ``path``, all read through one handle on the folder.
+
+    A folder swapped in at ``path`` while this reads (:func:`replace_dir`) does not mix in: every file comes
+    from the folder that was there when the handle was opened. ``FileNotFoundError`` if the folder is gone,
+    or a file vanished before it was read (that folder was removed meanwhile: read again).
+    """
+    import stat
+
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    try:
+        out = {}
+        for name in sorted(os.listdir(fd)):
+            try:
+                f = os.open(name, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0), dir_fd=fd)
+            except OSError as exc:
+                if isinstance(exc, FileNotFoundError):
+                    raise
+                continue  # a link or something else that is not a plain file
+            with os.fdopen(f, "rb") as fh:
+                if stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+                    out[name] = fh.read()
+        return out
+    finally:
+        os.close(fd)
+
+
+def torch_load_state(path: Path, data: bytes | None = None) -> dict:
+    """A state dict saved with :func:`torch_save_atomic`, read with ``weights_only=True``; finite weights only.
+    ``data``: the file's bytes, already read (``path`` then only names it)."""
     import pickle
     import zipfile
 
     import torch
 
-    if not path.is_file():
+    if data is None and not path.is_file():
         raise FileNotFoundError(f"missing {path.name} in {path.parent}")
     try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
+        state = torch.load(path if data is None else io.BytesIO(data), map_location="cpu", weights_only=True)
     except (RuntimeError, EOFError, zipfile.BadZipFile, pickle.UnpicklingError, OSError) as exc:
         raise ValueError(f"{path} is truncated or corrupted: {exc}") from exc
     if not isinstance(state, dict):

@@ -25,6 +25,7 @@ crash never leaves a half-written buffer. Loading uses
 
 from __future__ import annotations
 
+import io
 import json
 import zipfile
 from pathlib import Path
@@ -330,19 +331,20 @@ class Buffer:
         return path
 
     @classmethod
-    def load(cls, path) -> "Buffer":
-        """Read a buffer written by :meth:`save`.
+    def load(cls, path, data: bytes | None = None) -> "Buffer":
+        """Read a buffer written by :meth:`save` (``data``: the file's bytes, already read; ``path`` then only
+        names it).
 
         Raises ``FileNotFoundError`` for a missing file and ``ValueError`` for
         a truncated or corrupted file, another kind of file, another format
         version, or arrays that do not match the header.
         """
         path = Path(path)
-        if not path.is_file():
+        if data is None and not path.is_file():
             raise FileNotFoundError(f"no buffer file at {path}")
         bad = f"{path} is not a goalmap buffer file"
         try:
-            z = np.load(path, allow_pickle=False)
+            z = np.load(path if data is None else io.BytesIO(data), allow_pickle=False)
         except (zipfile.BadZipFile, EOFError, OSError, ValueError) as exc:  # not an .npz (a .npy, an image...)
             raise ValueError(f"{bad}, or it is truncated or corrupted ({type(exc).__name__})") from exc
         if not isinstance(z, np.lib.npyio.NpzFile):

@@ -14,6 +14,7 @@ without it is an unfinished save.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -21,7 +22,15 @@ import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
-from goalmap.core.io import new_dir, replace_dir, sha256_file, torch_load_state, torch_save_atomic, write_bytes_atomic
+from goalmap.core.io import (
+    new_dir,
+    read_dir_once,
+    replace_dir,
+    sha256_file,
+    torch_load_state,
+    torch_save_atomic,
+    write_bytes_atomic,
+)
 from goalmap.method.buffer import Buffer
 from goalmap.method.distance import DistanceFunction
 from goalmap.method.encoders import Encoder, get_encoder
@@ -111,13 +120,30 @@ def read_follower(path, *, allow_version_1: bool = False) -> SavedFollower:
     one recorded, or weights that are not finite.
     """
     path = Path(path)
-    meta = path / "follower.json"
     if not path.is_dir():
         raise FileNotFoundError(f"no follower directory at {path}")
-    if not meta.is_file():
+    for attempt in range(READ_ATTEMPTS):
+        try:
+            files = read_dir_once(path)  # every file once, all from one save
+        except FileNotFoundError:
+            if attempt == READ_ATTEMPTS - 1 or not path.is_dir():
+                raise FileNotFoundError(f"no follower directory at {path}") from None
+            continue  # the save read was replaced and removed while being read: read the new one
+        return _parse_follower(path, files, allow_version_1)
+    raise AssertionError("unreachable")
+
+
+#: Reads of a follower's folder before giving up, when saves keep replacing it while it is read.
+READ_ATTEMPTS = 5
+
+
+def _parse_follower(path: Path, files: dict, allow_version_1: bool) -> SavedFollower:
+    """A follower from the bytes of its files (:func:`read_follower`), each checked against its digest."""
+    meta = path / "follower.json"
+    if "follower.json" not in files:
         raise FileNotFoundError(f"no follower.json in {path} (not a saved follower, or an unfinished save)")
     try:
-        header = json.loads(meta.read_text())
+        header = json.loads(files["follower.json"].decode())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ValueError(f"{meta} is truncated or corrupted: {exc}") from exc
     if not isinstance(header, dict) or header.get("format") != FORMAT_NAME:
@@ -133,21 +159,25 @@ def read_follower(path, *, allow_version_1: bool = False) -> SavedFollower:
             raise ValueError(f"{meta} is inconsistent: {key!r} must be a JSON object, got {header.get(key)!r}")
     check_info(header["info"], meta)
     for name, digest in header.get("files", {}).items():
-        f = path / name
-        if not f.is_file():
+        if name not in files:
             raise FileNotFoundError(f"missing {name} in {path}")
-        if sha256_file(f) != digest:
-            raise ValueError(f"{f} is truncated or corrupted: its sha256 is not the one recorded in follower.json")
+        if hashlib.sha256(files[name]).hexdigest() != digest:
+            raise ValueError(f"{path / name} is truncated or corrupted: its sha256 is not the one recorded in "
+                             f"follower.json")
+    for name in ("buffer.npz", "distance.pt"):
+        if name not in files:
+            raise FileNotFoundError(f"missing {name} in {path}")
     try:
         config = FollowerConfig.from_dict(header["config"])
-        distance = DistanceFunction.from_state(header["distance"], torch_load_state(path / "distance.pt"))
+        distance = DistanceFunction.from_state(header["distance"],
+                                               torch_load_state(path / "distance.pt", files["distance.pt"]))
         enc = header["encoder"]
         name = enc["name"] if "name" in enc else V1_ENCODERS[enc["kind"]]
-        weights = torch_load_state(path / "encoder.pt") if (path / "encoder.pt").is_file() else None
+        weights = torch_load_state(path / "encoder.pt", files["encoder.pt"]) if "encoder.pt" in files else None
         encoder = get_encoder(name).from_state(enc, weights)
     except FileNotFoundError:
         raise
     except (KeyError, TypeError, RuntimeError, ValueError) as exc:
         raise ValueError(f"{path} holds an inconsistent follower: {exc}") from exc
     return SavedFollower(config=config, info=header["info"], distance=distance, encoder=encoder,
-                         buffer=Buffer.load(path / "buffer.npz"))
+                         buffer=Buffer.load(path / "buffer.npz", files["buffer.npz"]))
