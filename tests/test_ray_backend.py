@@ -233,3 +233,20 @@ def test_the_command_line_runs_a_sweep_on_the_cluster(cluster, tmp_path, capsys)
     (run,) = plan_runs("data-efficiency", "quick", tasks=["masspoint-goal"], methods=["bc"], seeds=[0])
     assert path == run.path(tmp_path) and json.loads(path.read_text())["curve"]
     assert "masspoint-goal" in capsys.readouterr().out  # the steps-to-threshold table of what it holds
+
+
+def test_an_address_where_nothing_answers_fails_fast_naming_it(tmp_path, capsys):
+    """Probe 2: before, ``--backend ray --address 127.0.0.1:9`` hung for minutes."""
+    import time
+
+    from goalmap.cli import main
+
+    t0 = time.monotonic()
+    code = main(["experiment", "data-efficiency", "--task", "masspoint-goal", "--method", "bc", "--seeds", "0",
+                 "--results", str(tmp_path), "--backend", "ray", "--address", "127.0.0.1:9", "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and "--address 127.0.0.1:9" in err and "no Ray cluster answers" in err
+    assert time.monotonic() - t0 < 60 and not ray.is_initialized()
+    assert not list(tmp_path.glob("*/*.json"))
+    with pytest.raises(ValueError, match="host:port"):
+        make_backend("ray", None, None, address="nowhere")

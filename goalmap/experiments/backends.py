@@ -198,6 +198,27 @@ def _ray_record(run, fn, cache: dict | None, threads: int, modules: tuple = ()) 
     return record_run(run, fn, cache_dir)
 
 
+#: Seconds a cluster's address has to answer before a sweep gives up on it (ours).
+CONNECT_TIMEOUT = 10.0
+
+
+def check_reachable(address: str, timeout: float = CONNECT_TIMEOUT) -> None:
+    """Refuse at once a ``host:port`` cluster address where nothing answers within ``timeout`` seconds
+    (Ray itself would retry for minutes). ``"auto"`` and ``ray://`` addresses are left to Ray."""
+    if address == "auto" or "://" in address:
+        return
+    host, sep, port = address.rpartition(":")
+    if not sep or not port.isdigit() or not host:
+        raise ValueError(f"--address must be host:port (or 'auto'), got {address!r}")
+    try:
+        with socket.create_connection((host, int(port)), timeout=timeout):
+            return
+    except OSError as exc:
+        raise ValueError(f"--address {address}: no Ray cluster answers there within {timeout:g} s ({exc}); start "
+                         f"one with 'ray start --head' on that machine, or leave --address out to run on this one") \
+            from None
+
+
 class RayBackend:
     """Each run one Ray task with ``cpus_per_run`` CPUs, retried up to ``max_retries`` times if its worker dies.
 
@@ -221,6 +242,7 @@ class RayBackend:
         if self._owned:
             opts = {"include_dashboard": False, "log_to_driver": False, "logging_level": "warning"}
             if address:
+                check_reachable(address)
                 ray.init(address=address, **opts)
             else:
                 ray.init(num_cpus=(jobs or os.cpu_count() or 1) * cpus_per_run, **opts)
