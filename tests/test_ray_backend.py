@@ -27,7 +27,7 @@ ray = pytest.importorskip("ray", reason="the [cluster] extra (make setup install
 pytestmark = pytest.mark.xdist_group("ray")
 
 #: Keys of a result that say how and where it ran, not what it measured.
-CIRCUMSTANCES = {"wall_time_s", "phases", "provenance", "fit_cache"}
+CIRCUMSTANCES = {"wall_time_s", "phases", "provenance", "fit_cache", "digest"}  # the digest covers the times too
 
 
 def _free_port() -> int:

@@ -225,3 +225,56 @@ def test_locally_too_a_failing_run_is_reported_and_the_others_finish(tmp_path, j
     assert runs[1].run_id in capsys.readouterr().err
     assert runs[0].path(tmp_path).exists() and runs[2].path(tmp_path).exists()
     assert not runs[1].path(tmp_path).exists() and not list(tmp_path.glob("toy/*.claim"))
+
+
+SLOW = textwrap.dedent(
+    """
+    import sys, time
+    from goalmap.experiments.runner import Run, run_sweep
+
+    def fn(run):
+        time.sleep(float(run.config["sleep"]))
+        return [{"steps": run.seed, "score": 0.5}]
+
+    if __name__ == "__main__":
+        runs = [Run("toy", "masspoint-goal", "ours", s, "quick", {"sleep": 0.2 if s < 2 else 40}) for s in range(4)]
+        run_sweep(runs, fn, results_dir=sys.argv[1], jobs=2, progress=False)
+    """
+)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_to_the_sweep_alone_stops_its_workers_at_once_and_keeps_its_results(tmp_path, signum):
+    """Probe 6: before, SIGINT to the parent waited for the runs in flight (29 s with 40-s runs)."""
+    script = tmp_path / "sweep.py"
+    script.write_text(SLOW)
+    out = tmp_path / "results"
+    proc = subprocess.Popen([sys.executable, str(script), str(out)], start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.time() + 60  # until the two quick runs are written and the two long ones are in flight
+    while time.time() < deadline and (len(list(out.glob("toy/*.claim"))) < 2
+                                      or len(list(out.glob("toy/*.json"))) < 2):
+        time.sleep(0.05)
+    os.kill(proc.pid, signum)  # the parent only, as a supervisor sends it
+    t0 = time.time()
+    proc.wait(timeout=30)
+    stopped = time.time() - t0
+    assert stopped < 10, f"the sweep took {stopped:.1f} s to stop"
+    deadline = time.time() + 10
+    while time.time() < deadline and _session_processes(proc.pid):
+        time.sleep(0.1)
+    assert not _session_processes(proc.pid), "workers outlived the sweep"
+    assert sorted(json.loads(p.read_text())["seed"] for p in out.glob("toy/*.json")) == [0, 1]  # kept
+    assert not list(out.glob("toy/*.claim"))  # the next sweep takes the others up
+
+
+def test_the_command_line_stops_on_ctrl_c_with_one_line(monkeypatch, capsys):
+    from goalmap import cli
+
+    def interrupted(args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setitem(cli.COMMANDS, "report", (cli.COMMANDS["report"][0], interrupted))
+    assert cli.main(["report"]) == 130
+    err = capsys.readouterr().err
+    assert "stopped" in err and "resumes" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1

@@ -53,3 +53,7 @@ def main(argv=None) -> int:
     except (ValueError, TypeError, ImportError) as exc:  # ImportError: an optional extra is missing
         print(f"goalmap {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # Ctrl-C, or SIGTERM in a sweep (goalmap.experiments.runner): one line
+        print(f"goalmap {args.command}: stopped; every result already written is kept, and the same command "
+              f"resumes", file=sys.stderr)
+        return 130

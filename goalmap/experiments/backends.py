@@ -95,7 +95,7 @@ class InlineBackend:
         done, self._done = self._done, []
         return done
 
-    def close(self) -> None:
+    def close(self, abort: bool = False) -> None:
         pass
 
 
@@ -164,10 +164,15 @@ class PoolBackend:
                 out.append((run, None, _failure(exc)))
         return out
 
-    def close(self) -> None:
+    def close(self, abort: bool = False) -> None:
+        """Shut the workers down: after the runs in flight, or, with ``abort``, at once (they are killed; what
+        they were computing is lost, what was written stays)."""
         for fut in self._running:
             fut.cancel()
-        self._pool.shutdown(wait=True, cancel_futures=True)
+        if abort:
+            for process in list(getattr(self._pool, "_processes", {}).values()):
+                process.kill()
+        self._pool.shutdown(wait=not abort, cancel_futures=True)
 
 
 # -- Ray ----------------------------------------------------------------------------------
@@ -278,7 +283,8 @@ class RayBackend:
         where, _, frames = re.sub(r"\x1b\[[0-9;]*m", "", str(exc)).partition("\n")  # without terminal colours
         return f"Traceback (most recent call last), in {where}:\n{frames}"
 
-    def close(self) -> None:
+    def close(self, abort: bool = False) -> None:
+        """Cancel what is in flight (always at once) and shut down a Ray instance started here."""
         for ref in self._running:
             try:
                 self._ray.cancel(ref, force=True)

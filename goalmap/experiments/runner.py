@@ -34,8 +34,10 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import socket
 import sys
+import threading
 import time
 import warnings
 from pathlib import Path
@@ -225,6 +227,8 @@ def run_sweep(runs: list[Run], fn: Callable[[Run], list], *, results_dir="result
 
     running: dict = {}  # run id -> run, submitted and not yet back
     failures: dict = {}
+    aborted = True  # until the loop ends by itself: an interrupt (Ctrl-C, SIGTERM) stops the workers at once
+    previous = _stop_on_sigterm()
     try:
         while pending or running:
             # claim and start what is free, up to the backend's slots
@@ -259,14 +263,29 @@ def run_sweep(runs: list[Run], fn: Callable[[Run], list], *, results_dir="result
             _refresh(running.values(), results_dir)
             if pending and not running:  # all that is left is claimed by other sweeps: wait for them
                 time.sleep(POLL)
+        aborted = False
     finally:
-        pool.close()
+        pool.close(abort=aborted)
         for r in running.values():
             release(r, results_dir)
         bar.close()
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     if failures:
         raise SweepError(failures)
     return [r.path(results_dir) for r in runs]
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+def _stop_on_sigterm():
+    """In the main thread: SIGTERM stops the sweep as Ctrl-C does (its workers at once, its results kept);
+    returns the handler it replaced (``None`` elsewhere)."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _interrupt)
 
 
 def _unique(values, what: str) -> tuple:
