@@ -448,3 +448,45 @@ def test_a_load_during_saves_returns_one_whole_save_or_refuses(saved, tmp_path):
     assert all(p.wait() == 0 for p in savers)
     assert not refused, refused[:3]
     assert InstructionFollower.load(dst).fitted  # the folder ends with one whole save
+
+
+def test_layouts_are_capped_and_a_large_one_gets_no_figure(tmp_path, capsys):
+    """Probe 7: before, 1000 targets were taken and the figure step ran past 300 s at 1.95 GB."""
+    from goalmap.cli import main
+    from goalmap.envs.layouts import MAX_POINTS
+
+    ring = lambda n, r: [[r * np.cos(a), r * np.sin(a)] for a in np.linspace(0.2, 2.9, n)]  # noqa: E731
+    with pytest.raises(ValueError, match=f"more than goalmap takes \\({MAX_POINTS}"):
+        goalmap.make_task("masspoint-goal", targets=ring(MAX_POINTS + 1, 0.6))
+    code = main(["follow", "masspoint-goal", "--budget-steps", "300", "--demos", "1", "--quiet",
+                 "--targets", json.dumps(ring(30, 0.6)), "--figure", str(tmp_path / "f.png")])
+    out = capsys.readouterr().out
+    assert code == 0 and "not drawn for 30 instructions" in out and not (tmp_path / "f.png").exists()
+
+
+def test_a_full_disk_names_the_folder_and_keeps_the_last_save(saved, tmp_path, monkeypatch, capsys):
+    """Probe 9: before, a full disk gave three chained raw OSError tracebacks naming no folder."""
+    import errno
+
+    from goalmap.cli import main
+    from goalmap.core.io import DiskFull, write_json_atomic
+
+    task, follower, path = saved
+    target = _copy(path, tmp_path)
+
+    def full(fd):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(os, "fsync", full)
+    with pytest.raises(DiskFull, match=f"no space left to save the follower in {target}: the follower saved"):
+        follower.save(target)
+    with pytest.raises(DiskFull, match=f"no space left for x.json in {tmp_path}"):
+        write_json_atomic(tmp_path / "x.json", {"a": 1})
+    code = main(["follow", "masspoint-goal", "--budget-steps", "300", "--demos", "1", "--quiet",
+                 "--save", str(tmp_path / "new")])
+    err = capsys.readouterr().err
+    assert code == 1 and f"no space left to save the follower in {tmp_path / 'new'}: nothing was written" in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    monkeypatch.undo()
+    assert InstructionFollower.load(target).fitted  # the last save, whole
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["copy"]  # nothing half-written left behind

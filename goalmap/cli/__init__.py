@@ -17,6 +17,7 @@ import os  # noqa: F401  (tests patch os.access through it)
 import sys
 
 from goalmap.cli.args import FIGURE_SUFFIXES, check_output_dir, check_output_file  # noqa: F401
+from goalmap.core.io import DiskFull
 from goalmap.cli.experiment import add_experiment_parser, add_report_parser, plan_all, run_experiment, run_report
 from goalmap.cli.follow import add_follow_parser, run_follow
 
@@ -53,6 +54,9 @@ def main(argv=None) -> int:
     except (ValueError, TypeError, ImportError) as exc:  # ImportError: an optional extra is missing
         print(f"goalmap {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except DiskFull as exc:  # one line, naming the folder and what was kept
+        print(f"goalmap {args.command}: error: {exc.strerror}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:  # Ctrl-C, or SIGTERM in a sweep (goalmap.experiments.runner): one line
         print(f"goalmap {args.command}: stopped; every result already written is kept, and the same command "
               f"resumes", file=sys.stderr)

@@ -57,6 +57,10 @@ def add_follow_parser(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
+#: The most instructions ``goalmap follow`` draws a figure for (one panel each).
+FIGURE_PANELS = 25
+
+
 def _say(follower, task, sentences, args, out) -> None:
     from goalmap.method.say import describe, say
 
@@ -164,6 +168,11 @@ def run_follow(args, out=None) -> int:
         run.save(args.save, budget_steps=args.budget_steps, seed=args.seed)
         print(f"follower saved in {args.save}", file=out)
     figure = args.figure or (args.save / "follow.png" if args.save else Path(f"follow-{task.name}.png"))
+    if task.n_instructions > FIGURE_PANELS:
+        print(f"figure and video: not drawn for {task.n_instructions} instructions (one panel each, at most "
+              f"{FIGURE_PANELS}); "
+              f"the table lists them all", file=out)
+        return 0
     fig = Figure(figsize=(2.4 * min(5, task.n_instructions), 2.6 * int(np.ceil(task.n_instructions / 5))))
     axes = fig.subplots(int(np.ceil(task.n_instructions / 5)), min(5, task.n_instructions), squeeze=False)
     plots.draw_followed(axes, task, run.trajectories, scores, demos=run.demos)

@@ -14,6 +14,7 @@ umask), not ``mkstemp``'s ``0o600``.
 from __future__ import annotations
 
 import ctypes
+import errno
 import hashlib
 import io
 import json
@@ -54,6 +55,14 @@ def clean_stale(folder, name: str) -> None:
             shutil.rmtree(p, ignore_errors=True) if p.is_dir() else p.unlink(missing_ok=True)
 
 
+#: ``errno`` values of a full disk (or quota).
+FULL = (errno.ENOSPC, errno.EDQUOT)
+
+
+class DiskFull(OSError):
+    """A write failed for want of space; the message names the folder and says what was kept."""
+
+
 @contextmanager
 def atomic_writer(path):
     """A binary file object whose contents replace ``path`` when the ``with`` block succeeds."""
@@ -68,9 +77,12 @@ def atomic_writer(path):
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         if os.path.exists(tmp):
             os.unlink(tmp)
+        if isinstance(exc, OSError) and not isinstance(exc, DiskFull) and exc.errno in FULL:
+            raise DiskFull(exc.errno, f"no space left for {path.name} in {path.parent}: it was not written, "
+                                      f"and what {path} held before is kept") from None
         raise
 
 

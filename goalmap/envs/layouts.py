@@ -43,6 +43,11 @@ OTHER_LAYOUTS = {
 }
 
 
+#: The most targets, or waypoints, a layout may hold (ours: a follower's figure has one panel per instruction,
+#: and demonstrations, fits and rollouts grow with them).
+MAX_POINTS = 50
+
+
 def validate_layout(
     points, *, name: str, low: float, high: float, start, min_start_distance: float,
     max_radius: float | None = None,
@@ -50,7 +55,7 @@ def validate_layout(
     """Return ``points`` as a float64 ``(k, 2)`` array or raise a clear error.
 
     A layout is malformed when it is not a non-empty list of 2-D points, holds
-    a non-finite value, has a point outside ``[low, high]^2`` (or, with
+    a non-finite value, holds more than :data:`MAX_POINTS` points, has a point outside ``[low, high]^2`` (or, with
     ``max_radius``, farther than that from the origin: an arm's reach), two
     coincident points, or a point within ``min_start_distance`` of the start
     (an episode would end before it began).
@@ -67,6 +72,9 @@ def validate_layout(
         raise TypeError(f"{name} must be an array of (x, y) points, got {points!r}") from exc
     if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] == 0:
         raise ValueError(f"{name} must have shape (k, 2) with k >= 1, got shape {arr.shape}")
+    if len(arr) > MAX_POINTS:
+        raise ValueError(f"{name} holds {len(arr)} points, more than goalmap takes ({MAX_POINTS}, "
+                         f"goalmap.envs.layouts.MAX_POINTS)")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite, got {arr.tolist()}")
     if np.any(arr < low) or np.any(arr > high):

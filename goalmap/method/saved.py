@@ -23,6 +23,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from goalmap.core.io import (
+    FULL,
+    DiskFull,
     new_dir,
     read_dir_once,
     replace_dir,
@@ -83,8 +85,12 @@ def write_follower(path, *, buffer: Buffer, distance: DistanceFunction, encoder:
         text = json.dumps(header, indent=1, sort_keys=True, allow_nan=False)
         write_bytes_atomic(tmp / "follower.json", text.encode())
         replace_dir(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(exc, OSError) and exc.errno in FULL:
+            kept = "the follower saved there before is kept" if (path / "follower.json").is_file() else "nothing " \
+                "was written there"
+            raise DiskFull(exc.errno, f"no space left to save the follower in {path}: {kept}") from None
         raise
     return path
 
