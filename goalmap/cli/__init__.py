@@ -20,6 +20,7 @@ from goalmap.cli.args import FIGURE_SUFFIXES, check_output_dir, check_output_fil
 from goalmap.core.io import DiskFull
 from goalmap.cli.experiment import add_experiment_parser, add_report_parser, plan_all, run_experiment, run_report
 from goalmap.cli.follow import add_follow_parser, run_follow
+from goalmap.cli.verify import add_verify_parser, run_verify
 
 __all__ = ["COMMANDS", "build_parser", "main", "plan_all"]
 
@@ -29,6 +30,7 @@ COMMANDS = {
     "follow": (add_follow_parser, run_follow),
     "experiment": (add_experiment_parser, run_experiment),
     "report": (add_report_parser, run_report),
+    "verify": (add_verify_parser, run_verify),
 }
 
 
