@@ -126,7 +126,7 @@ def test_a_save_that_fails_midway_leaves_the_old_save_whole(saved, tmp_path, mon
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(fmod, "torch_save_atomic", boom)  # after buffer.npz is written
-    with pytest.raises(OSError, match="No space"):
+    with pytest.raises(OSError, match=f"no space left to save the follower in {copy}: the follower saved there"):
         follower.save(copy)
     assert {f.name: f.read_bytes() for f in copy.iterdir()} == before  # untouched
     assert [p.name for p in tmp_path.iterdir()] == ["copy"]  # no temporary folder left

@@ -21,9 +21,9 @@ from pathlib import Path
 import pytest
 
 from goalmap.experiments import PROJECT_ROOT, execute, experiment_names, load_results_file, plan_runs, results_for
-from goalmap.experiments.results import _cpu_model
+from goalmap.experiments.results import cpu_model
 
-CPU = _cpu_model()
+CPU = cpu_model()
 #: The reference curves of each CPU model (``{"cpu", "what", "curves"}`` files).
 REFERENCES = {d["cpu"]: d["curves"] for d in (json.loads(p.read_text())
                                               for p in sorted((Path(__file__).parent / "data").glob("quick_curves*.json")))}

@@ -255,9 +255,10 @@ def test_a_signal_to_the_sweep_alone_stops_its_workers_at_once_and_keeps_its_res
     while time.time() < deadline and (len(list(out.glob("toy/*.claim"))) < 2
                                       or len(list(out.glob("toy/*.json"))) < 2):
         time.sleep(0.05)
+    time.sleep(1.0)  # the long runs submitted: the sweep waits on them
     os.kill(proc.pid, signum)  # the parent only, as a supervisor sends it
     t0 = time.time()
-    proc.wait(timeout=30)
+    proc.wait(timeout=60)
     stopped = time.time() - t0
     assert stopped < 10, f"the sweep took {stopped:.1f} s to stop"
     deadline = time.time() + 10

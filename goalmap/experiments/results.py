@@ -218,7 +218,8 @@ def _git_commit() -> str | None:
     return out.stdout.strip() + ("+changes" if dirty.stdout.strip() else "")
 
 
-def _cpu_model() -> str:
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo``), as results record it."""
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             if line.startswith("model name"):
@@ -266,6 +267,6 @@ def provenance() -> dict:
         "python": platform.python_version(),
         "versions": {p: v(p) for p in ("goalmap", "numpy", "scipy", "torch", "mujoco", "gymnasium",
                                        "stable-baselines3")},
-        "cpu": _cpu_model(), "cpu_count": os.cpu_count(), "torch_threads": torch.get_num_threads(),
+        "cpu": cpu_model(), "cpu_count": os.cpu_count(), "torch_threads": torch.get_num_threads(),
         "platform": platform.platform(),
     }

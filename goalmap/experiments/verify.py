@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from goalmap.experiments.results import Run, _cpu_model, read_result
+from goalmap.experiments.results import Run, cpu_model, read_result
 
 __all__ = ["TOLERANCE", "Check", "candidates", "compare", "verify"]
 
@@ -96,7 +96,7 @@ def verify(paths, *, tolerance: float = TOLERANCE, progress: bool = False) -> li
     from goalmap.experiments.registry import get_experiment
     from goalmap.experiments.runner import execute, plan_runs
 
-    here, checks = _cpu_model(), []
+    here, checks = cpu_model(), []
     for p in tqdm(list(paths), desc="verify", disable=not progress):
         data = read_result(p)
         made_on = (data.get("provenance") or {}).get("cpu", "unknown")

@@ -17,7 +17,7 @@ import tempfile
 from pathlib import Path
 
 from goalmap.experiments import execute, load_results_file, plan_runs, run_sweep
-from goalmap.experiments.results import _cpu_model
+from goalmap.experiments.results import cpu_model
 
 EXPERIMENTS = ("data-efficiency", "instruction-swap", "action-swap", "noise-ablation")
 
@@ -32,7 +32,7 @@ def main() -> int:
             for r in runs:
                 rec = load_results_file(r.path(Path(tmp)))
                 curves[f"{rec['experiment']}/{rec['task']}/{rec['method']}/s{rec['seed']}"] = rec["curve"]
-    cpu = _cpu_model()
+    cpu = cpu_model()
     out = {"cpu": cpu, "curves": dict(sorted(curves.items())),
            "what": f"quick-profile curves of every run of the four experiments, made by goalmap at commit {commit} "
                    f"on {cpu}; tests/test_regression.py checks that the code gives the same curves, bit for bit, "
