@@ -123,6 +123,8 @@ def _start_worker(parent: int, modules: tuple) -> None:
     """A local worker's start: end with ``parent``, and import the modules that registered the sweep's records
     (:mod:`goalmap.core.plugins`: a spawned worker knows only what it imports)."""
     _die_with(parent)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a worker forked from a sweep that turned SIGTERM into an
+    # interrupt (runner._stop_on_sigterm) ends on SIGTERM, as a worker should, instead of reporting it as a failure
     import_modules(modules)
 
 
@@ -170,8 +172,11 @@ class PoolBackend:
         for fut in self._running:
             fut.cancel()
         if abort:
-            for process in list(getattr(self._pool, "_processes", {}).values()):
+            processes = list((getattr(self._pool, "_processes", None) or {}).values())
+            for process in processes:
                 process.kill()
+            for process in processes:
+                process.join(timeout=5)
         self._pool.shutdown(wait=not abort, cancel_futures=True)
 
 
