@@ -285,7 +285,9 @@ def _stop_on_sigterm():
     returns the handler it replaced (``None`` elsewhere)."""
     if threading.current_thread() is not threading.main_thread():
         return None
-    return signal.signal(signal.SIGTERM, _interrupt)
+    previous = signal.signal(signal.SIGTERM, _interrupt)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})  # a mask inherited from a launcher would hold it
+    return previous
 
 
 def _unique(values, what: str) -> tuple:
