@@ -450,6 +450,28 @@ def test_a_load_during_saves_returns_one_whole_save_or_refuses(saved, tmp_path):
     assert InstructionFollower.load(dst).fitted  # the folder ends with one whole save
 
 
+def test_a_load_that_lists_an_old_save_being_removed_reads_the_new_one(saved, monkeypatch):
+    """The rare case behind one refusal in CI: the folder listed was the old save, swapped out and being
+    removed file by file as it was listed, so its listing lacks files its follower.json records. The load
+    reads the folder again; a file that stays missing is still reported by name."""
+    from goalmap.method import saved as smod
+
+    _, follower, path = saved
+    real, calls = smod.read_dir_once, []
+
+    def half_removed(p):
+        calls.append(p)
+        files = real(p)
+        return {k: v for k, v in files.items() if k != "distance.pt"} if len(calls) == 1 else files
+
+    monkeypatch.setattr(smod, "read_dir_once", half_removed)
+    got = InstructionFollower.load(path)
+    assert len(calls) == 2 and len(got.buffer) == len(follower.buffer)
+    monkeypatch.setattr(smod, "read_dir_once", lambda p: {k: v for k, v in real(p).items() if k != "distance.pt"})
+    with pytest.raises(FileNotFoundError, match="missing distance.pt"):
+        InstructionFollower.load(path)
+
+
 def test_layouts_are_capped_and_a_large_one_gets_no_figure(tmp_path, capsys):
     """Probe 7: before, 1000 targets were taken and the figure step ran past 300 s at 1.95 GB."""
     from goalmap.cli import main

@@ -129,13 +129,20 @@ def read_follower(path, *, allow_version_1: bool = False) -> SavedFollower:
     if not path.is_dir():
         raise FileNotFoundError(f"no follower directory at {path}")
     for attempt in range(READ_ATTEMPTS):
+        last = attempt == READ_ATTEMPTS - 1
         try:
             files = read_dir_once(path)  # every file once, all from one save
         except FileNotFoundError:
-            if attempt == READ_ATTEMPTS - 1 or not path.is_dir():
+            if last or not path.is_dir():
                 raise FileNotFoundError(f"no follower directory at {path}") from None
             continue  # the save read was replaced and removed while being read: read the new one
-        return _parse_follower(path, files, allow_version_1)
+        try:
+            return _parse_follower(path, files, allow_version_1)
+        except FileNotFoundError:
+            # A file missing from the listing: the folder read was an old save, replaced and being removed
+            # file by file as it was listed. Read the new one; a file that stays missing is reported.
+            if last:
+                raise
     raise AssertionError("unreachable")
 
 
