@@ -243,13 +243,22 @@ SLOW = textwrap.dedent(
 )
 
 
-@pytest.mark.parametrize("signum", [signal.SIGINT])  # SIGTERM: stopped in 1.4 s by hand, but 40 s in CI (open)
-def test_a_signal_to_the_sweep_alone_stops_its_workers_at_once_and_keeps_its_results(tmp_path, signum):
-    """Probe 6: before, SIGINT to the parent waited for the runs in flight (29 s with 40-s runs)."""
+def _block_sigterm():
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})
+
+
+@pytest.mark.parametrize("signum, blocked", [(signal.SIGINT, False), (signal.SIGTERM, False),
+                                             (signal.SIGTERM, True)])
+def test_a_signal_to_the_sweep_alone_stops_its_workers_at_once_and_keeps_its_results(tmp_path, signum, blocked):
+    """Probe 6: before, SIGINT to the parent waited for the runs in flight (29 s with 40-s runs).
+
+    ``blocked``: the sweep starts with SIGTERM blocked, as a launcher's mask can leave it (a mask survives
+    ``exec``); before the sweep unblocked it, SIGTERM waited for the runs in flight (41 s)."""
     script = tmp_path / "sweep.py"
     script.write_text(SLOW)
     out = tmp_path / "results"
     proc = subprocess.Popen([sys.executable, str(script), str(out)], start_new_session=True,
+                            preexec_fn=_block_sigterm if blocked else None,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.time() + 60  # until the two quick runs are written and the two long ones are in flight
     while time.time() < deadline and (len(list(out.glob("toy/*.claim"))) < 2
