@@ -8,6 +8,8 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml constraints.txt | cksum | cut -d' ' -f1)
 export MUJOCO_GL ?= egl
 export OMP_NUM_THREADS ?= 1
+# The demonstrators' plans, kept once for every process of a run (goalmap.core.fit_cache.PLAN_CACHE_ENV)
+export GOALMAP_PLAN_CACHE ?= $(CURDIR)/_build/plan-cache
 
 .PHONY: setup test test-fast book notebooks lab browser browse bench clean
 

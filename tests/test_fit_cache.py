@@ -156,3 +156,22 @@ def test_workers_that_need_one_entry_at_once_compute_it_once(tmp_path):
         out = pool.starmap(_slow_entry, [(str(tmp_path / "cache"), str(log))] * 2)
     assert out == [[0.0, 1.0, 2.0]] * 2
     assert log.read_text().count("computed") == 1
+
+
+def test_the_plan_cache_named_by_the_environment_keeps_arrays_outside_a_sweep(tmp_path, monkeypatch):
+    calls = []
+
+    def compute():
+        calls.append(1)
+        return (np.arange(4.0), np.eye(2))
+
+    monkeypatch.delenv(fit_cache.PLAN_CACHE_ENV, raising=False)
+    fit_cache.arrays("test-env", {"x": 2}, compute)
+    assert len(calls) == 1 and not list(tmp_path.iterdir())  # off: computed, nothing kept
+    monkeypatch.setenv(fit_cache.PLAN_CACHE_ENV, str(tmp_path / "plans"))
+    first = fit_cache.arrays("test-env", {"x": 2}, compute)
+    again = fit_cache.arrays("test-env", {"x": 2}, compute)
+    assert len(calls) == 2 and all(np.array_equal(a, b) and a.dtype == b.dtype for a, b in zip(first, again))
+    with fit_cache.using(tmp_path / "sweep"):  # a sweep's own cache comes first
+        fit_cache.arrays("test-env", {"x": 2}, compute)
+    assert len(calls) == 3 and len(list((tmp_path / "sweep" / "test-env").glob("*.npz"))) == 1

@@ -30,7 +30,11 @@ miss, and is written again.
 
 The cache is off unless a sweep turns it on with :func:`using`; the runner
 does so with a folder inside its results folder (``<results>/.fit-cache``,
-never read as results). Nothing here changes a result: a hit returns what
+never read as results). The environment variable ``GOALMAP_PLAN_CACHE``
+(:data:`PLAN_CACHE_ENV`) names a folder that keeps :func:`arrays` (the
+demonstrators' plans) outside a sweep too, for every process that sees it:
+the test suite and the notebooks then plan each Reacher instruction once,
+not once per process. Nothing here changes a result: a hit returns what
 the fit would have returned, bit for bit (``tests/test_fit_cache.py``).
 """
 
@@ -48,7 +52,7 @@ import numpy as np
 from goalmap.core.io import sha256_file, torch_load_state, torch_save_atomic, write_bytes_atomic, write_json_atomic
 from goalmap.core.version import code_hash
 
-__all__ = ["active", "arrays", "digest", "encoder_fit", "point", "using"]
+__all__ = ["PLAN_CACHE_ENV", "active", "arrays", "digest", "encoder_fit", "point", "using"]
 
 _ACTIVE: Path | None = None
 STATS = {"hits": 0, "misses": 0}
@@ -158,11 +162,21 @@ def point(fields: dict, compute):
                   lambda value: write_json_atomic(path, value, allow_nan=False))
 
 
+#: The environment variable naming a folder where :func:`arrays` keeps its entries when no sweep's cache is on.
+PLAN_CACHE_ENV = "GOALMAP_PLAN_CACHE"
+
+
 def arrays(kind: str, fields: dict, compute):
-    """``compute()`` (a tuple of arrays), or the cached arrays of the same ``kind`` and ``fields``."""
-    if _ACTIVE is None:
+    """``compute()`` (a tuple of arrays), or the cached arrays of the same ``kind`` and ``fields``.
+
+    In the sweep's cache (:func:`using`), else in the folder named by :data:`PLAN_CACHE_ENV`, else none."""
+    import os
+
+    root = _ACTIVE if _ACTIVE is not None else (Path(os.environ[PLAN_CACHE_ENV])
+                                                 if os.environ.get(PLAN_CACHE_ENV) else None)
+    if root is None:
         return compute()
-    path = _folder(kind) / f"{_key(kind, fields)}.npz"
+    path = root / kind / f"{_key(kind, fields)}.npz"
 
     def read():
         with np.load(path, allow_pickle=False) as f:
