@@ -8,7 +8,8 @@ import goalmap
 from goalmap.core.trajectories import Trajectories
 from goalmap.method.exploration import explore
 from goalmap.method.follower import FollowerConfig, InstructionFollower
-from goalmap.method.via import intermediate_points, near_goals, relabel, relabelled_count, via_goals
+from goalmap.method.via import (intermediate_points, meeting_goals, meeting_points, near_goals, relabel,
+                                relabelled_count, via_goals, waypoint_distances)
 
 VIA = dict(goal_space="via", search="enumerate", relabel=True, near_demos=0.5)
 
@@ -131,6 +132,60 @@ def test_minimum_jerk_path_passes_the_via_point_at_rest_at_both_ends():
         minimum_jerk_path((0, 0), (1, 0), (1, 1), 60, 30, 1.5)
 
 
+def _fan(start, waypoint, targets, bow, rng, steps=12):
+    """Paths from ``start`` along a bowed first leg (an arc, no corner) to ``waypoint``, then straight to each
+    target, a little noise on the first leg: demonstrations of instructions that share their via point."""
+    s = np.linspace(0, 1, steps)[:, None]
+    chord = np.asarray(waypoint) - np.asarray(start)
+    normal = np.array([-chord[1], chord[0]]) / np.linalg.norm(chord)
+    first = np.asarray(start) + s * chord + bow * np.sin(np.pi * s) * normal
+    out = []
+    for t in targets:
+        second = np.asarray(waypoint) + s[1:] * (np.asarray(t) - np.asarray(waypoint))
+        noisy = first + rng.normal(0, 0.002, first.shape) * np.sin(np.pi * s)
+        out.append(np.concatenate([noisy, second]))
+    return out
+
+
+def test_the_meeting_rule_finds_the_via_point_where_the_two_leg_rule_misses_it():
+    rng = np.random.default_rng(0)
+    ways = [(0.5, 0.0), (-0.5, 0.0)]
+    targets = [(0.9, 0.6), (0.5, 0.7), (0.1, 0.6)]
+    paths, idx = [], []
+    for g, way in enumerate(ways):
+        for k, t in enumerate(targets):
+            for _ in range(2):  # two demonstrations an instruction
+                paths.append(_fan((0.0, -0.6), way, [(t[0] * (1 - 2 * g), t[1])], 0.2, rng)[0])
+                idx.append(3 * g + k)
+    lonely = _path([(0.0, -0.6), (0.0, 0.3), (0.3, 0.9)], steps_per_leg=11)[0]  # an instruction of its own
+    paths.append(lonely)
+    idx.append(6)
+    obs, lengths, idx = np.stack(paths), np.full(len(paths), len(paths[0]) - 1), np.array(idx)
+    tr = Trajectories(obs, lengths)
+    v = meeting_points(tr, idx, half_width=1.0)
+    way_of = np.array([ways[0]] * 6 + [ways[1]] * 6)
+    assert np.linalg.norm(v[:12] - way_of, axis=1).max() < 0.03
+    two_leg, _ = intermediate_points(tr)
+    assert np.linalg.norm(two_leg[:12] - way_of, axis=1).min() > 0.05  # the bowed leg misleads it
+    np.testing.assert_allclose(v[12], (0.0, 0.3), atol=1e-9)  # alone: the two-leg rule's corner
+    goals = meeting_goals(tr, idx, half_width=1.0)
+    np.testing.assert_allclose(goals[:, :2], v)
+    np.testing.assert_allclose(goals[:, 2:], obs[np.arange(len(obs)), lengths])
+    assert np.array_equal(meeting_points(tr, idx, half_width=1.0), v)  # deterministic
+    with pytest.raises(ValueError, match="instruction_indices"):
+        meeting_points(tr, idx[:-1], half_width=1.0)
+
+
+def test_via_rule_is_checked_and_kept_by_a_save(tmp_path):
+    with pytest.raises(ValueError, match="via_rule"):
+        FollowerConfig(via_rule="corner")
+    with pytest.raises(ValueError, match="via_rule"):
+        FollowerConfig(goal_space="latent", via_rule="meet")
+    config = FollowerConfig(**VIA, via_rule="meet")
+    assert FollowerConfig.from_dict(config.to_dict()) == config
+    assert "via_rule" not in FollowerConfig(**VIA).to_dict()  # the default: run ids of earlier runs unchanged
+
+
 def _followed_share(task, demos):
     ok = task.success(task.score(demos.trajectories(), demos.instruction_indices))
     return np.array([ok[demos.instruction_indices == i].mean() for i in range(task.n_instructions)])
@@ -156,3 +211,6 @@ def test_reacher_human_demonstrator_follows_every_instruction():
     demos = task.demonstrate(1, seed=0)  # about 3 s a try
     assert _followed_share(task, demos).min() >= 0.95
     assert demos.tries is not None and demos.tries.min() >= 1
+    # the two-leg rule misses the waypoint on the arm's curved paths; the meeting rule finds it
+    far = {rule: float(np.median(d)) for rule, d in waypoint_distances(task, demos).items()}
+    assert far["meet"] < 0.02 < far["two-leg"], far

@@ -51,6 +51,10 @@ class FollowerConfig:
     where its minimum lies."""
     near_sigma: float = 0.05
     """Standard deviation of those draws, as a fraction of the arena's half-width."""
+    via_rule: str = "two-leg"
+    """How a demonstration's intermediate point ``v`` is read (``"via"`` goal space; both ours):
+    ``"two-leg"`` from its own path (:func:`goalmap.method.via.intermediate_points`), ``"meet"`` from where
+    the demonstrations of the instructions that share its first leg meet (:func:`goalmap.method.via.meeting_points`)."""
     distance_goals: int = 20_000
     """``Dist_phi``'s training goals when the buffer is relabelled or goals are drawn near the demonstrations
     (a seeded sample of the relabelled goals, plus the draws)."""
@@ -86,6 +90,9 @@ class FollowerConfig:
         check_bool(self.relabel, "relabel")
         check_positive_int(self.relabel_stride, "relabel_stride")
         check_positive_int(self.distance_goals, "distance_goals")
+        check_choice(self.via_rule, "via_rule", VIA_RULES)
+        if self.via_rule != "two-leg" and self.goal_space not in (None, "via"):
+            raise ValueError(f"via_rule needs goal_space='via', got goal_space={self.goal_space!r}")
         for name in ("near_demos", "near_sigma"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
@@ -154,5 +161,8 @@ class FollowerConfig:
 
 #: Fields of :class:`FollowerConfig` added after results were committed (the 4-D goal space's): recorded only
 #: when set (:meth:`FollowerConfig.to_dict`).
-LATER_FIELDS = ("relabel", "relabel_stride", "near_demos", "near_sigma", "distance_goals")
+#: How a demonstration's intermediate point is read (:attr:`FollowerConfig.via_rule`).
+VIA_RULES = ("two-leg", "meet")
+
+LATER_FIELDS = ("relabel", "relabel_stride", "near_demos", "near_sigma", "via_rule", "distance_goals")
 _DEFAULTS = {f.name: f.default for f in fields(FollowerConfig) if f.name in LATER_FIELDS}

@@ -18,6 +18,16 @@ it does not say. Two readings are here, both ours:
   relabels goals, Andrychowicz et al., 2017). GSP then returns the entry with
   the nearest relabelled goal, not only the nearest end.
 
+- :func:`meeting_points`, **the meeting rule**: the demonstrations of
+  several instructions that go through one via point share their first leg
+  and part there (a person shows "through A, then to X" for several X). The
+  instructions whose demonstrations share their paths' first part are
+  grouped; a demonstration's ``v`` is the point of its path that the other
+  instructions' paths of its group pass nearest, counting a point farther
+  from the start as nearer by :data:`MEET_KAPPA` of that distance (the shared
+  start does not count as a meeting). It reads the demonstrations'
+  instructions (which rows show the same one), never a waypoint.
+
 :func:`near_goals` draws goals around the demonstrations' goals, so that
 ``Dist_phi`` is trained where its minimum lies as well as at the buffer's
 goals.
@@ -27,7 +37,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["intermediate_points", "near_goals", "relabel", "relabelled_count", "training_goals", "via_goals"]
+__all__ = ["intermediate_points", "meeting_goals", "meeting_points", "near_goals", "relabel", "relabelled_count",
+           "training_goals", "via_goals", "waypoint_distances"]
 
 
 def _segment_sq(p, a, b):
@@ -76,6 +87,107 @@ def via_goals(trajectories) -> np.ndarray:
     v, _ = intermediate_points(trajectories)
     final = np.asarray(trajectories.obs, dtype=np.float64)[np.arange(len(v)), np.asarray(trajectories.lengths)]
     return np.concatenate([v, final], axis=1)
+
+
+#: The meeting rule's discount of a point's distance from the start (:func:`meeting_points`; chosen on the
+#: selection seed 5's human-like demonstrations of both arenas, by the distance of ``v`` to the waypoint).
+MEET_KAPPA = 0.2
+#: Two instructions are grouped when their paths stay within this fraction of the arena's half-width of each
+#: other over more than :data:`MEET_SHARED` of their length (medians over their demonstrations' pairs).
+MEET_NEAR = 0.05
+MEET_SHARED = 0.3
+
+
+def _dense(path: np.ndarray, sub: int) -> np.ndarray:
+    """``path`` ``(L + 1, 2)`` with ``sub - 1`` points put between each two of its steps."""
+    f = np.arange(sub) / sub
+    seg = path[1:] - path[:-1]
+    return np.concatenate([(path[:-1, None] + f[None, :, None] * seg[:, None]).reshape(-1, path.shape[1]), path[-1:]])
+
+
+def _to_path(points: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """Distance from each of ``points`` ``(m, 2)`` to the polyline ``path``."""
+    if len(path) == 1:
+        return np.linalg.norm(points - path[0], axis=1)
+    return np.sqrt(_segment_sq(points[:, None], path[None, :-1], path[None, 1:]).min(axis=1))
+
+
+def _groups(paths, index, by, near) -> list:
+    """The instructions whose paths share their first part (:data:`MEET_SHARED` of it within ``near``)."""
+    arc = [np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))] for p in paths]
+
+    def shared(a, b):  # the share of path a, from its start, that stays within near of path b
+        far = np.flatnonzero(_to_path(paths[a], paths[b]) > near)
+        k = far[0] - 1 if len(far) else len(paths[a]) - 1
+        return arc[a][max(k, 0)] / max(arc[a][-1], 1e-12)
+
+    parent = {i: i for i in index}
+
+    def root(x):
+        while parent[x] != x:
+            x = parent[x]
+        return x
+
+    for n, i in enumerate(index):
+        for j in index[n + 1:]:
+            if (np.median([shared(a, b) for a in by[i] for b in by[j]]) > MEET_SHARED
+                    and np.median([shared(b, a) for a in by[i] for b in by[j]]) > MEET_SHARED):
+                parent[root(i)] = root(j)
+    groups: dict = {}
+    for i in index:
+        groups.setdefault(root(i), []).append(i)
+    return list(groups.values())
+
+
+def meeting_points(trajectories, instruction_indices, half_width: float, *, kappa: float = MEET_KAPPA,
+                   points: int = 96) -> np.ndarray:
+    """The meeting rule (module docstring): ``(n, 2)``, the ``v`` of each demonstration.
+
+    ``instruction_indices`` ``(n,)``: the instruction each row shows; ``half_width``: the arena's (the scale
+    of :data:`MEET_NEAR`). On each path, densified to about ``points`` points, ``v`` minimises
+    ``mean_b d(o, path_b) - kappa |o - o_0|`` over the paths ``b`` of the other instructions of its group.
+    A row whose instruction has no group (no other instruction shares its first leg) gets the two-leg rule's
+    ``v`` (:func:`intermediate_points`).
+    """
+    obs = np.asarray(trajectories.obs, dtype=np.float64)
+    lengths = np.asarray(trajectories.lengths, dtype=np.int64)
+    idx = np.asarray(instruction_indices)
+    if idx.shape != (len(obs),):
+        raise ValueError(f"instruction_indices must have one entry per trajectory ({len(obs)}), got {idx.shape}")
+    v, _ = intermediate_points(trajectories)
+    paths = [_dense(obs[r, : lengths[r] + 1], max(1, -(-points // max(int(lengths[r]), 1)))) for r in range(len(obs))]
+    index = sorted(set(idx.tolist()))
+    by = {i: np.flatnonzero(idx == i).tolist() for i in index}
+    for group in _groups(paths, index, by, MEET_NEAR * half_width):
+        if len(group) < 2:
+            continue
+        for i in group:
+            others = [paths[b] for j in group if j != i for b in by[j]]
+            for a in by[i]:
+                p = paths[a]
+                spread = np.mean([_to_path(p, q) for q in others], axis=0)
+                v[a] = p[int(np.argmin(spread - kappa * np.linalg.norm(p - p[0], axis=1)))]
+    return v
+
+
+def meeting_goals(trajectories, instruction_indices, half_width: float) -> np.ndarray:
+    """``(n, 4)``: ``(v, o_T)`` of each demonstration, ``v`` by the meeting rule (:func:`meeting_points`)."""
+    v = meeting_points(trajectories, instruction_indices, half_width)
+    final = np.asarray(trajectories.obs, dtype=np.float64)[np.arange(len(v)), np.asarray(trajectories.lengths)]
+    return np.concatenate([v, final], axis=1)
+
+
+def waypoint_distances(task, demos) -> dict:
+    """``{rule: (n,) distances}``: how far each rule's ``v`` of ``demos`` lies from its instruction's waypoint
+    on the trajectory task ``task`` (a diagnostic: the rules never read the waypoints)."""
+    if task.kind != "traj":
+        raise ValueError(f"task must be a trajectory task, got {task.name!r}")
+    idx = np.asarray(demos.instruction_indices)
+    waypoints, _ = task.instruction_points(idx)
+    tr = demos.trajectories()
+    found = {"two-leg": intermediate_points(tr)[0],
+             "meet": meeting_points(tr, idx, task.environment.half_width)}
+    return {rule: np.linalg.norm(v - waypoints, axis=1) for rule, v in found.items()}
 
 
 def _pairs(length: int, stride: int) -> tuple[np.ndarray, np.ndarray]:

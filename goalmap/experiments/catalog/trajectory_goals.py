@@ -40,7 +40,14 @@ with the intermediate point ``v`` read from the path by the two-leg rule
 - ``ours-via``: ``(v, o_T)`` on the buffer relabelled in hindsight (every pair ``(o_t, o_t')``, ``t <= t'``),
   half of ``Dist_phi``'s training goals drawn near the demonstrations', by enumeration;
 - ``ours-via-cem``: the same searched by CEM;
-- ``ours-via-shapefocus``: ``ours-via`` on the buffer of the GEP focused by shape.
+- ``ours-via-shapefocus``: ``ours-via`` on the buffer of the GEP focused by shape;
+- ``ours-via-meet``: ``ours-via`` with each demonstration's ``v`` read by the meeting rule
+  (:func:`goalmap.method.via.meeting_points`) instead of the two-leg rule. Added after the
+  second round's first runs on the selection seeds were read (on the Reacher the two-leg rule put
+  ``v`` a median 0.073 from the waypoint and ``ours-via`` followed 4.0 of 10), and its one constant
+  (:data:`goalmap.method.via.MEET_KAPPA`) chosen on seed 5's demonstrations by the distance of
+  ``v`` to the waypoint, a diagnostic the method never sees; it joins the rule's tie order after
+  ``ours-via``.
 
 The rule of the second round, written before any of its runs was read:
 :func:`pick_default` as above, applied to T1h's runs on the selection seeds
@@ -90,6 +97,8 @@ RECORDS = {v.name: v for v in (
                              color="#98df8a")),
     register_variant(Variant("ours-via-shapefocus", "ours, (v, o_T) relabelled, GEP focused by shape", follower=_VIA,
                              exploration=_SHAPE, color="#1f5f1f")),
+    register_variant(Variant("ours-via-meet", "ours, (v, o_T) relabelled, v where demonstrations meet",
+                             follower={**_VIA, "via_rule": "meet"}, color="#006d2c")),
 )}
 
 #: T1's methods, in order.
@@ -287,7 +296,7 @@ def budget_cells(row: dict, budgets) -> list[str]:
 
 #: Tie-breaking of :func:`pick_default`: cheaper first (no autoencoder before one, no relabelling before it, no
 #: focus before focus, enumeration before CEM).
-CHEAPER_FIRST = ("ours-via-plain", "ours-via", "ours-via-cem", "ours-via-shapefocus",
+CHEAPER_FIRST = ("ours-via-plain", "ours-via", "ours-via-meet", "ours-via-cem", "ours-via-shapefocus",
                  "ours-latent", "ours-points", "ours", "ours-latent-cem", "ours-latent-focus",
                  "ours-latent-shapefocus", "ours-latent-finefocus")
 #: The variants of T1's first round (the rule picked among them; the chapter's first table).
