@@ -29,8 +29,13 @@ notebooks: $(STAMP)
 # The whole suite: unit tests, slow learning tests, and every notebook run by nbval
 # on the quick profile, one worker process per core (the cells of a notebook stay on one worker, in order).
 test: notebooks browser
-	GOALMAP_PROFILE=quick $(BIN)/python -m pytest tests notebooks/*.ipynb --nbval-lax -p no:cacheprovider \
-		-n auto --dist loadgroup --durations=15
+	GOALMAP_PROFILE=quick $(BIN)/python -m pytest $(HEAVY_FIRST) notebooks/*.ipynb tests --nbval-lax \
+		-p no:cacheprovider -n auto --dist loadgroup --no-loadscope-reorder --durations=15
+
+# The longest chapters first (each runs whole on one worker), so that the short tests fill the cores at the end
+# instead of one long chapter running alone (pytest collects a path given twice once; xdist keeps this order).
+HEAVY_FIRST := $(addprefix notebooks/,10_language.ipynb 06_data_efficiency.ipynb 01_environments.ipynb \
+	07_instruction_swap.ipynb 04_following_instructions.ipynb 09_noise_ablation.ipynb 08_action_swap.ipynb)
 
 # Unit tests only, without slow learning runs or notebooks.
 test-fast: $(STAMP)
