@@ -173,9 +173,10 @@ class InstructionFollower:
 
     def _fit_distance(self, task, demo_tr, idx, seed, init=None, demo_codes=None):
         codes = np.asarray(task.instructions, dtype=np.float64)
-        demo_h = self.encoder.encode(demo_tr)  # f(tau)
         if self.config.via_rule == "meet":  # v from where the instructions' demonstrations meet (ours)
             demo_h = meeting_goals(demo_tr, idx, task.environment.half_width)
+        else:
+            demo_h = self.encoder.encode(demo_tr)  # f(tau)
         if self.config.relabel or self.config.near_demos:
             if self.encoder.latent_dim != self.space.dim:
                 raise ValueError(f"relabel and near_demos need an encoder whose output is the goal space's "

@@ -84,7 +84,11 @@ def intermediate_points(trajectories, *, chunk: int = 256) -> tuple[np.ndarray, 
 
 def via_goals(trajectories) -> np.ndarray:
     """``(n, 4)``: ``(v, o_T)`` of each path, ``v`` by the two-leg rule (:func:`intermediate_points`)."""
-    v, _ = intermediate_points(trajectories)
+    return _with_ends(intermediate_points(trajectories)[0], trajectories)
+
+
+def _with_ends(v, trajectories) -> np.ndarray:
+    """``(n, 4)``: each path's ``v`` beside its final observation ``o_T``."""
     final = np.asarray(trajectories.obs, dtype=np.float64)[np.arange(len(v)), np.asarray(trajectories.lengths)]
     return np.concatenate([v, final], axis=1)
 
@@ -172,9 +176,7 @@ def meeting_points(trajectories, instruction_indices, half_width: float, *, kapp
 
 def meeting_goals(trajectories, instruction_indices, half_width: float) -> np.ndarray:
     """``(n, 4)``: ``(v, o_T)`` of each demonstration, ``v`` by the meeting rule (:func:`meeting_points`)."""
-    v = meeting_points(trajectories, instruction_indices, half_width)
-    final = np.asarray(trajectories.obs, dtype=np.float64)[np.arange(len(v)), np.asarray(trajectories.lengths)]
-    return np.concatenate([v, final], axis=1)
+    return _with_ends(meeting_points(trajectories, instruction_indices, half_width), trajectories)
 
 
 def waypoint_distances(task, demos) -> dict:
