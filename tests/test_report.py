@@ -38,19 +38,42 @@ def test_claim1_checks_each_baseline_on_one_axis_and_names_missing_tasks(tmp_pat
     assert set(checks) == {"vs PPO", "vs BC"}
     assert checks["vs PPO"].outcome == "passes" and checks["vs PPO"].axis == "environment steps"
     assert checks["vs BC"].outcome == "passes" and checks["vs BC"].axis == "demonstration steps"
-    assert "surely from 10,000" in checks["vs PPO"].evidence and "PPO not reached by 100,000" in checks["vs PPO"].evidence
+    assert "surely from 10,000" in checks["vs PPO"].evidence
+    assert "PPO does not do the task by 100,000" in checks["vs PPO"].evidence
     assert v[1].verdict == "holds"
     assert v[1].missing == ["masspoint-goal", "masspoint-traj", "reacher-traj"]
-    # Claim 2: PPO is surely below ours at 1k (a fails: it matches ours before 50k); ours with BC's
-    # demonstrations is surely below BC at each of its budgets (b passes).
+    # Claim 2: PPO is surely below ours at 1k (a1 fails: it matches ours before 50k); it does get better
+    # after 50k (a2 passes: 0.05 at 10k, 0.03 at 100k, on every seed); ours with BC's demonstrations is
+    # surely below BC at each of its budgets (b passes). Two pass and one fails: "partly".
     parts = {c.part: c.outcome for c in v[2].checks}
-    assert parts == {"a": "fails", "b": "passes"} and v[2].verdict == "partly"
+    assert parts == {"a1": "fails", "a2": "passes", "b": "passes"} and v[2].verdict == "partly"
     assert not any(c.extension for c in v[2].checks)  # the paper's sentence is about Reacher
     # Experiments without results have no verdict.
-    assert v[3].verdict == v[4].verdict == v[5].verdict == "not yet measured"
+    assert {v[n].verdict for n in (3, 4, 5, 8)} == {"not yet measured"}
     # the dip is not a reach in the steps table either
     row = next(r for r in report.steps_markdown(tmp_path, "data-efficiency").split("\n") if "| reacher-goal" in r)
     assert row.split("|")[3].strip().startswith("not reached in 100,000")  # the PPO column
+
+
+def test_claim2_fails_for_a_ppo_that_never_learns(tmp_path):
+    # PPO flat at 0.2 (above ours everywhere): it never matches ours before 50k (a1 passes), and it
+    # never performs better after 50k either (a2 fails), which the first half alone would have missed
+    _write(tmp_path, "data-efficiency", "reacher-goal", {
+        "ours": list(zip(GRID, (0.05, 0.01, 0.01))), "ppo": [(x, 0.2) for x in GRID],
+        "bc": [(100, 0.05), (300, 0.015)]})
+    parts = {c.part: c.outcome for c in report.verdicts(tmp_path)[1].checks}
+    assert parts["a1"] == "passes" and parts["a2"] == "fails"
+
+
+def test_every_check_compares_quantities_in_one_unit():
+    units = {"environment steps", "demonstration steps", "new demonstration steps", "further environment steps",
+             "GEP environment steps", "final score"}
+    checks = [c for v in report.verdicts(PROJECT_ROOT / "results") for c in v.checks]
+    assert checks and {c.axis for c in checks} <= units
+    # the adaptations that cost no data on the baseline's axis are placed at 0 of it, and say so
+    v = {v.number: v for v in report.verdicts(PROJECT_ROOT / "results")}
+    assert all("no further environment steps" in c.evidence for c in v[3].checks if c.part == "vs PPO")
+    assert all("no new demonstration" in c.evidence for c in v[4].checks if c.part == "vs BC")
 
 
 def test_claim2_on_masspoint_is_an_extension_and_not_counted(tmp_path):
@@ -60,6 +83,9 @@ def test_claim2_on_masspoint_is_an_extension_and_not_counted(tmp_path):
     v = report.verdicts(tmp_path)[1]
     assert v.checks and all(c.extension for c in v.checks)
     assert v.verdict == "not yet measured"
+    # claims 6 and 7 are the paper's MassPoint sentences: counted there
+    v6, v7 = report.verdicts(tmp_path)[5], report.verdicts(tmp_path)[6]
+    assert v6.checks and v7.checks and not any(c.extension for c in v6.checks + v7.checks)
     assert "(extension)" in report.checks_markdown(tmp_path, 2)
 
 
@@ -86,14 +112,13 @@ def test_noise_ablation_rebound_and_speed(tmp_path):
     _write(tmp_path, "noise-ablation", "masspoint-goal", {
         "ours-sigma0.01": [(x, y) for x, y in zip(grid, (0.6, 0.3, 0.09, 0.07))],
         "ours-sigma0.1": [(x, y) for x, y in zip(grid, (0.6, 0.15, 0.05, 0.05))],
-        "ours-sigma0.5": [(x, y) for x, y in zip(grid, (0.6, 0.08, 0.04, 0.2))],
+        "ours-sigma0.5": [(x, y) for x, y in zip(grid, (0.6, 0.04, 0.04, 0.2))],
     })
     checks = {c.part: c.outcome for c in report.verdicts(tmp_path)[4].checks}
     # Up to 100k 0.5 is below from 10k, the others from 100k: fastest (a) and quicker than 0.01 (c);
-    # it rebounds at 200k (b); 0.01 keeps falling (d); over the grid 0.1 is below 0.01 but not below 0.5,
-    # whose rebound costs it the mean: (e) is decided against 0.5 by the intervals.
-    assert checks["a"] == checks["b"] == checks["c"] == checks["d"] == "passes"
-    assert checks["e"] in {"passes", "fails", "inconclusive"} and set(checks) == set("abcde")
+    # it rebounds at 200k (b); 0.01 keeps falling (d); over the grid, per seed, 0.1 (mean 0.2125) is below
+    # 0.01 (0.265) and 0.5 (0.22) on every seed: (e) passes on the paired differences.
+    assert checks == dict.fromkeys("abcde", "passes")
 
 
 def test_steps_markdown_rejects_an_unknown_experiment(tmp_path):

@@ -288,3 +288,31 @@ def test_the_command_line_stops_on_ctrl_c_with_one_line(monkeypatch, capsys):
     assert cli.main(["report"]) == 130
     err = capsys.readouterr().err
     assert "stopped" in err and "resumes" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_the_committed_results_are_written_only_from_a_clean_commit(tmp_path, monkeypatch):
+    from goalmap.experiments import PROJECT_ROOT
+    from goalmap.experiments import results as results_mod
+
+    called = []
+
+    def fn(run):
+        called.append(run.run_id)
+        return _fn(run)
+
+    monkeypatch.setattr(results_mod, "_STARTUP", {"code_hash": "0" * 12, "git_commit": "e2a2159+changes"})
+    run = Run("toy-dirty", "reacher-goal", "bc", 0, "quick", {})
+    with pytest.raises(ValueError, match="results_dir .*uncommitted changes .*e2a2159\\+changes"):
+        run_sweep([run], fn, results_dir=PROJECT_ROOT / "results", jobs=1, progress=False)
+    assert called == [] and not run.path(PROJECT_ROOT / "results").exists()
+    # elsewhere it writes, and the file names the code it came from
+    (path,) = run_sweep([run], fn, results_dir=tmp_path / "a", jobs=1, progress=False)
+    assert json.loads(path.read_text())["provenance"]["git_commit"] == "e2a2159+changes"
+    # and into the committed folder when told (a stand-in for it here)
+    from goalmap.experiments import runner
+
+    monkeypatch.setattr(runner, "_is_project_results", lambda d: True)
+    with pytest.raises(ValueError, match="allow_dirty"):
+        run_sweep([run], fn, results_dir=tmp_path / "b", jobs=1, progress=False)
+    (path,) = run_sweep([run], fn, results_dir=tmp_path / "b", jobs=1, progress=False, allow_dirty=True)
+    assert json.loads(path.read_text())["provenance"]["git_commit"] == "e2a2159+changes"

@@ -50,6 +50,9 @@ def add_experiment_parser(sub) -> None:
                    help="with --backend ray: CPUs each run asks of the cluster, and its torch threads (default: 1)")
     p.add_argument("--results", default="results", help="results folder (default: results)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--allow-dirty", action="store_true",
+                   help="write into the project's results/ even with uncommitted changes to goalmap/ (refused "
+                        "otherwise; the files then name the commit with +changes)")
     p.add_argument("--dry-run", action="store_true",
                    help="print the runs the sweep would do and their estimated cost, and run nothing")
     p.add_argument("--no-fit-cache", action="store_true",
@@ -103,7 +106,7 @@ def run_experiment(args, out=None) -> int:
     try:
         paths = run_sweep(runs, execute, results_dir=args.results, jobs=args.jobs if args.backend == "ray" else jobs,
                           progress=not args.quiet, weights=weights, cache=not args.no_fit_cache, backend=args.backend,
-                          address=args.address, cpus_per_run=args.cpus_per_run)
+                          address=args.address, cpus_per_run=args.cpus_per_run, allow_dirty=args.allow_dirty)
     except SweepError as exc:
         failed = exc
         paths = [r.path(args.results) for r in runs if r.run_id not in exc.failures]

@@ -54,6 +54,9 @@ class Experiment:
     config (the task's layout, the method's hyperparameters), recorded and hashed into its run id."""
     seeds: dict | None = None
     """Its seeds per profile name where they are not the profile's (a tuning sweep runs fewer)."""
+    selection_seeds: dict | None = None
+    """Seeds per profile name it also runs on to choose among its methods, never reported (the selection
+    seeds, 5 to 9): their files are planned runs, not strays (:func:`goalmap.report.report.skipped_files`)."""
     profile_tasks: dict | None = None
     """The tasks it runs on by default per profile name, where they are fewer than :attr:`tasks` (a quick
     profile may leave some out; any of :attr:`tasks` can still be asked for)."""

@@ -171,10 +171,19 @@ class SweepError(RuntimeError):
                          f"the others finished, and a rerun of the sweep tries the failed ones again)")
 
 
+def _is_project_results(results_dir) -> bool:
+    """Whether ``results_dir`` is the project's own ``results/`` (the committed one)."""
+    root = Path(__file__).resolve().parents[2]  # the checkout this code runs from
+    try:
+        return Path(results_dir).resolve() == (root / "results").resolve()
+    except OSError:
+        return False
+
+
 def run_sweep(runs: list[Run], fn: Callable[[Run], list], *, results_dir="results", jobs: int | None = None,
               progress: bool = True, weights: dict | None = None, cache: bool = True, backend: str = "local",
               address: str | None = None, cpus_per_run: int = 1, max_retries: int = 3,
-              start_method: str | None = None) -> list[Path]:
+              start_method: str | None = None, allow_dirty: bool = False) -> list[Path]:
     """Execute every run of ``runs`` not yet finished, ``jobs`` at a time (see the module docstring).
 
     ``fn(run)`` returns the run's curve (a list of ``{"steps", "score", ...}``
@@ -190,7 +199,9 @@ def run_sweep(runs: list[Run], fn: Callable[[Run], list], *, results_dir="result
     :mod:`goalmap.experiments.backends`); ``start_method``: how local workers start (``"fork"``,
     ``"spawn"``, ``"forkserver"``; default the platform's); every worker imports the modules that
     registered records (:mod:`goalmap.core.plugins`). Whatever the backend, this process
-    writes every result. A run that raises is reported with its run id and
+    writes every result. Into the project's own ``results/`` it writes only from a clean commit: with
+    uncommitted changes to ``goalmap/`` it refuses before any run (``ValueError``), unless
+    ``allow_dirty`` (the files then name the commit with ``+changes``, and the report lists them). A run that raises is reported with its run id and
     traceback and the others go on; :class:`SweepError` is raised at the end.
     Returns the paths of all the sweep's results, finished before or now.
     """
@@ -204,7 +215,11 @@ def run_sweep(runs: list[Run], fn: Callable[[Run], list], *, results_dir="result
     cache_dir = str(results_dir / FIT_CACHE) if cache else None
     if not pending:
         return [r.path(results_dir) for r in runs]
-    code_provenance()  # the code this sweep runs: read now, before any run (its workers inherit it)
+    start = code_provenance()  # the code this sweep runs: read now, before any run (its workers inherit it)
+    if not allow_dirty and _is_project_results(results_dir) and str(start["git_commit"]).endswith("+changes"):
+        raise ValueError(f"results_dir {str(results_dir)!r} is the project's committed results, and goalmap/ has "
+                         f"uncommitted changes ({start['git_commit']}): commit them first, so that every result "
+                         "names the code that made it, or pass allow_dirty=True (--allow-dirty)")
     pool = make_backend(backend, jobs, cache_dir, address=address, cpus_per_run=cpus_per_run,
                         max_retries=max_retries, start_method=start_method)
     if weights and not any(w is not None for w in weights.values()):

@@ -1,7 +1,7 @@
 """Key points: a trajectory comparison told which parts of a demonstration matter (ours).
 
 The paper's goal space for a trajectory task is 4-D: "an intermediate point"
-and "the target point" (section 4.1.2). Comparing whole trajectories (the
+and "the target point" (section 4.1.4). Comparing whole trajectories (the
 autoencoder's latent, or points equally spaced in time) asks a buffer entry
 to *look like* the demonstrations all along; the scripted demonstrations run
 straight legs with a sharp turn, which the buffer's smooth controllers rarely

@@ -24,7 +24,7 @@ __all__ = ["draw_experiment_panel", "draw_oracle", "figure_experiment", "figure_
            "figure_trajectory_goals", "legend_below", "panel_grid", "plain_log_ticks", "wrap_text"]
 
 
-#: Seeds needed for a curve's 95% interval to be drawn (with 2, Student's t interval is about 13 times
+#: Seeds needed for a curve's 95% interval to be drawn (with 2, an interval over seeds says next to nothing: Student's t is about 13 times
 #: the seeds' spread: a band over the whole panel that says nothing).
 MIN_BAND_SEEDS = 3
 #: Height of a row of panels (inches) in :func:`panel_grid`, two panels a row at the column's width.

@@ -71,12 +71,13 @@ def draw_exploration_snapshots(axes, task, buffer, at_steps, *, s=4.0, cmap="vir
 
 
 def draw_seed_curve(ax, steps, values, *, label=None, color=None, level=0.95, log_x=True):
-    """A curve over seeds: the mean of the rows of ``values`` and a ``level`` t-interval band.
+    """A curve over seeds: the mean of the rows of ``values`` and a ``level`` interval band (the percentile
+    bootstrap of the mean, :func:`goalmap.experiments.judging.bootstrap_bounds`, as every curve of the book).
 
     ``values`` is ``(n_seeds, len(steps))``; with one seed, no band. Returns
     the mean line.
     """
-    from scipy import stats
+    from goalmap.experiments.judging import bootstrap_bounds
 
     steps = np.asarray(steps, dtype=np.float64)
     values = np.atleast_2d(np.asarray(values, dtype=np.float64))
@@ -86,9 +87,8 @@ def draw_seed_curve(ax, steps, values, *, label=None, color=None, level=0.95, lo
     (line,) = ax.plot(steps, mean, "-", color=color, label=label, lw=1.6, zorder=3)
     n = len(values)
     if n > 1:
-        half = stats.t.ppf(0.5 + level / 2, n - 1) * values.std(axis=0, ddof=1) / np.sqrt(n)
-        ax.fill_between(steps, mean - half, mean + half, color=line.get_color(), alpha=0.2, lw=0,
-                        zorder=2, gid="interval")
+        low, high = bootstrap_bounds(values, level)
+        ax.fill_between(steps, low, high, color=line.get_color(), alpha=0.2, lw=0, zorder=2, gid="interval")
     if log_x:
         ax.set_xscale("log")
     ax.set_xlabel("environment steps")

@@ -69,6 +69,10 @@ def skipped_files(results_dir) -> list[tuple[str, str]]:
     """
     results_dir = Path(results_dir)
     planned = {str(r.path(results_dir)) for name in experiment_names() for r in plan_runs(name, "full")}
+    for name in experiment_names():  # the selection seeds' runs are planned too
+        extra = (get_experiment(name).selection_seeds or {}).get("full")
+        if extra:
+            planned |= {str(r.path(results_dir)) for r in plan_runs(name, "full", seeds=extra)}
     out = []
     for p in sorted(results_dir.glob("*/*.json")):
         try:
@@ -194,8 +198,8 @@ def _pct(row) -> str:
     return "" if row.get("success") is None else f", {row['success']:.0%} success"
 
 
-BADGES = {"holds": "success", "partly": "warning", "does not hold": "danger", "inconclusive": "secondary",
-          "not yet measured": "light"}
+BADGES = {"holds": "success", "mostly holds": "success", "partly": "warning", "not reproduced": "danger",
+          "inconclusive": "secondary", "not yet measured": "light"}
 """The sphinx-design badge colour of each verdict."""
 
 
@@ -224,6 +228,7 @@ def page_numbers(summary_: dict) -> dict:
     """
     out = {}
     vs = summary_["verdicts"]
+    out["claims-total"] = str(len(vs))
     for word in BADGES:
         out[f"claims-{word.replace(' ', '-')}"] = str(sum(v["verdict"] == word for v in vs))
     ppo = [c for v in vs if v["claim"] in (1, 3, 4) for c in v["checks"] if c["part"] == "vs PPO"]

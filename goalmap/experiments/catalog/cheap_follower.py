@@ -123,7 +123,7 @@ def compare_with_e1(c1: list, e1: list) -> list[dict]:
     ``ppo-tuned-8envs``).
 
     Returns rows ``{"task", "method", "n", "within" (bool: at every budget, the variant's mean is at most
-    the upper end of E1's interval), "points": [{"steps", "mean", "e1_mean", "e1_low", "e1_high"}],
+    the upper end of E1's interval: Student's t, as the rule was written before its runs), "points": [{"steps", "mean", "e1_mean", "e1_low", "e1_high"}],
     "wall_s" (mean wall time per run), "e1_wall_s"}``.
     """
     from goalmap.experiments.summary import mean_curve
@@ -135,9 +135,9 @@ def compare_with_e1(c1: list, e1: list) -> list[dict]:
             mine = [r for r in c1 if r["task"] == task and r["method"] == method]
             if not ref:
                 continue
-            rc = mean_curve(ref)
+            rc = mean_curve(ref, interval="t")
             at = {int(x): i for i, x in enumerate(rc["x"])}  # the reference's budgets (T1's go further)
-            c = mean_curve(mine)
+            c = mean_curve(mine, interval="t")
             points = [{"steps": int(x), "mean": float(m), "e1_mean": float(rc["mean"][at[int(x)]]),
                        "e1_low": float(rc["low"][at[int(x)]]), "e1_high": float(rc["high"][at[int(x)]])}
                       for x, m in zip(c["x"], c["mean"]) if int(x) in at]

@@ -138,7 +138,7 @@ def compare_fits(records: list, experiment: str, profile: str = "full") -> list[
                   for k, v in (("short", cheap), ("full", full))}
             if not by["short"] or not by["full"]:
                 continue
-            new, old = mean_curve(by["short"]), mean_curve(by["full"])
+            new, old = mean_curve(by["short"], interval="t"), mean_curve(by["full"], interval="t")  # its rule: t
             points = [{"x": float(x), "mean": float(m), "high": float(h)}
                       for x, m, h in zip(new["x"], new["mean"], old["high"])]
             rows.append({"task": task_name, "method": method, "n": len(by["short"]), "n_full": len(by["full"]),

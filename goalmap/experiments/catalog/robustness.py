@@ -99,7 +99,7 @@ def robustness_table(records: list) -> list[dict]:
     budget's mean score and success rate from the fixed start and from perturbed starts, over seeds.
 
     Rows: ``{"experiment", "task", "method", "split", "n", "steps", "fixed", "fixed_success", "perturbed",
-    "perturbed_success", "fixed_interval", "perturbed_interval"}`` (intervals: Student's t, 95%). An
+    "perturbed_success", "fixed_interval", "perturbed_interval"}`` (intervals: 95%, the percentile bootstrap over seeds, :func:`goalmap.experiments.judging.interval`). An
     English run's robust evaluation follows the sentences of one split (``split``, L1's paraphrases),
     and its fixed-start numbers are then that split's; ``split`` is ``None`` for instructions.
     """

@@ -185,6 +185,7 @@ TRAJECTORY_GOALS = register_experiment(Experiment(
              "full": TrajectoryGoalsConfig()},
     methods=tuple(VARIANTS), runner=run_trajectory_goals, chapter="notebooks/04_following_instructions",
     tasks=("masspoint-traj", "reacher-traj"), settings=variant_settings, in_report=False,
+    selection_seeds={"full": (5, 6, 7, 8, 9)},
 ))
 
 
@@ -226,6 +227,7 @@ HUMAN_DEMOS = register_experiment(Experiment(
              "full": HumanDemosConfig()},
     methods=tuple(VARIANTS), runner=run_human_demos, chapter="notebooks/04_following_instructions",
     tasks=("masspoint-traj", "reacher-traj"), settings=human_settings, in_report=False,
+    selection_seeds={"full": (5, 6, 7, 8, 9)},
 ))
 
 
@@ -303,7 +305,7 @@ CHEAPER_FIRST = ("ours-via-plain", "ours-via", "ours-via-meet", "ours-via-cem", 
 FIRST_ROUND = ("ours", "ours-latent", "ours-latent-cem", "ours-points", "ours-latent-focus",
                "ours-latent-shapefocus", "ours-latent-finefocus")
 #: Seeds on which the second round's rule chooses (never reported), and the seeds reported.
-SELECTION_SEEDS = (5, 6, 7, 8, 9)
+SELECTION_SEEDS = TRAJECTORY_GOALS.selection_seeds["full"]
 REPORTED_SEEDS = (0, 1, 2, 3, 4)
 
 
