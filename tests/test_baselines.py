@@ -132,6 +132,28 @@ def test_reward_trajectory_task_switches_after_the_waypoint(tasks, remaining_rou
     assert switched > 0  # the demonstrator passes (some) waypoints within r_touch
 
 
+@pytest.mark.parametrize("name", ["masspoint-goal", "masspoint-traj", "reacher-traj"])
+def test_the_metric_reward_is_minus_the_metric_plus_shaping_that_telescopes(tasks, name):
+    # reward="metric" (ours, Ng et al. 1999): each step gamma * Phi(s') - Phi(s), Phi = -(route left) / T and 0
+    # at the end, and minus the task's metric at the last step; so the discounted return is the metric
+    # less Phi(s_0), a constant of the instruction, whatever the policy did in between
+    task, gamma = tasks[name], 0.9
+    demos = task.demonstrate(1, seed=1)
+    for row in range(min(len(demos), 6)):
+        pos, rewards, _ = _replay(task, demos, row, reward="metric", gamma=gamma)
+        k = int(demos.instruction_indices[row])
+        score = task.score(demos.subset([row]), np.array([k]))[0]
+        way, tgt = task.instruction_points([k])
+        start = np.linalg.norm(pos[0].astype(np.float64) - (way[0] if task.kind == "traj" else tgt[0]))
+        phi0 = -(start + (np.linalg.norm(way[0] - tgt[0]) if task.kind == "traj" else 0.0)) / task.max_steps
+        ret = sum(gamma**t * r for t, r in enumerate(rewards))
+        assert ret == pytest.approx(-(gamma ** (len(rewards) - 1)) * score - phi0, rel=1e-6, abs=1e-9)
+    with pytest.raises(ValueError, match="reward"):
+        InstructionEnv(task, reward="sparse")
+    with pytest.raises(ValueError, match="gamma"):
+        InstructionEnv(task, reward="metric", gamma=0.0)
+
+
 def test_rollout_instructions_matches_the_task_rollout(tasks):
     for name in ("masspoint-goal", "reacher-traj"):
         task = tasks[name]
@@ -175,15 +197,17 @@ def test_ppo_is_deterministic(tasks, name):
         np.testing.assert_array_equal(a.normalization.obs_mean, b.normalization.obs_mean)
 
 
-@pytest.mark.parametrize("n_envs", [1, 3])
-def test_batched_environments_are_dummyvecenv_bit_for_bit(tasks, n_envs):
+@pytest.mark.parametrize("n_envs,reward", [(1, "dense"), (3, "dense"), (3, "metric")])
+def test_batched_environments_are_dummyvecenv_bit_for_bit(tasks, n_envs, reward):
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from goalmap.baselines.vec_env import InstructionVecEnv
+    from goalmap.baselines.vec_env import InstructionVecEnv, batched
 
     for name, task in tasks.items():
-        ref = DummyVecEnv([lambda: InstructionEnv(task) for _ in range(n_envs)])
-        mine = InstructionVecEnv(task, n_envs)
+        if not batched(task):
+            continue
+        ref = DummyVecEnv([lambda: InstructionEnv(task, reward=reward) for _ in range(n_envs)])
+        mine = InstructionVecEnv(task, n_envs, reward=reward)
         ref.seed(7), mine.seed(7)
         a, b = ref.reset(), mine.reset()
         assert a.dtype == b.dtype and np.array_equal(a, b), name

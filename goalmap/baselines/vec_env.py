@@ -27,7 +27,7 @@ import torch
 from gymnasium.utils import seeding
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from goalmap.baselines.wrapper import InstructionEnv
+from goalmap.baselines.wrapper import EpisodeReward, InstructionEnv
 from goalmap.tasks import Task
 
 
@@ -46,12 +46,14 @@ class InstructionVecEnv(VecEnv):
     """
 
     def __init__(self, task: Task, n_envs: int, *, code_dim: int | None = None, charge_remaining: bool = True,
-                 scale_by_horizon: bool = True, remaining_route: bool = True):
+                 scale_by_horizon: bool = True, remaining_route: bool = True, reward: str = "dense",
+                 gamma: float = 0.99):
         if not batched(task):
             raise ValueError(f"task {task.name!r} cannot be stepped in a batch (its arena has no stepper, or "
                              "its start is noisy): use DummyVecEnv")
         template = InstructionEnv(task, code_dim=code_dim, charge_remaining=charge_remaining,
-                                  scale_by_horizon=scale_by_horizon, remaining_route=remaining_route)
+                                  scale_by_horizon=scale_by_horizon, remaining_route=remaining_route, reward=reward,
+                                  gamma=gamma)
         self.render_mode = None
         super().__init__(int(n_envs), template.observation_space, template.action_space)
         inner = template.env
@@ -68,6 +70,7 @@ class InstructionVecEnv(VecEnv):
         self._t = np.zeros(n, dtype=np.int64)
         self._passed = np.zeros(n, dtype=bool)
         self._obs = np.zeros((n, *self.observation_space.shape), dtype=np.float32)
+        self._rules = [EpisodeReward(template) for _ in range(n)]  # each row's episode, as InstructionEnv's
         self._actions = None
         template.close()
 
@@ -85,6 +88,8 @@ class InstructionVecEnv(VecEnv):
         for i in rows:
             self._start(i, self._seeds[i])
         self._obs[:, :2] = self.stepper.reset(rows)
+        for i in rows:
+            self._rules[i].start(self._instruction[i], self._obs[i, :2])
         self._reset_seeds()
         self._reset_options()
         self.reset_infos = [{} for _ in range(self.num_envs)]
@@ -103,20 +108,9 @@ class InstructionVecEnv(VecEnv):
         dones = np.zeros(self.num_envs, dtype=bool)
         infos = [{} for _ in range(self.num_envs)]
         for i in range(self.num_envs):
-            k = self._instruction[i]
-            # InstructionEnv.step, row i: the current target before the switch at this step
-            c = self._way[k] if self._is_traj and not self._passed[i] else self._tgt[k]
-            dist = math.hypot(float(pos[i, 0]) - c[0], float(pos[i, 1]) - c[1])
-            to_go = dist
-            if self._is_traj and not self._passed[i]:
-                if self._route:
-                    to_go += self._leg[k]
-                self._passed[i] = dist <= self._r_touch
-            reward = -to_go * self._scale
             done = bool(ended[i]) or self._t[i] >= self._T
-            if done and self._charge:
-                reward *= self._T - self._t[i] + 1
-            rewards[i], dones[i] = reward, done
+            rewards[i], _, self._passed[i] = self._rules[i].step(pos[i], int(self._t[i]), done)
+            dones[i] = done
             infos[i]["TimeLimit.truncated"] = False
         self._obs[:, :2] = pos
         self._obs[:, -1] = self._t / self._T
@@ -126,6 +120,8 @@ class InstructionVecEnv(VecEnv):
                 infos[i]["terminal_observation"] = self._obs[i].copy()
                 self._start(i)
             self._obs[rows, :2] = self.stepper.reset(rows)
+            for i in rows:
+                self._rules[i].start(self._instruction[i], self._obs[i, :2])
         return self._obs.copy(), rewards, dones, infos
 
     # -- the rest of the VecEnv interface -----------------------------------------------------

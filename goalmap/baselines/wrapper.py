@@ -38,6 +38,14 @@ Four more choices of ours make that reward work with PPO:
   over the padded trajectory, of order one in both arenas. A constant factor
   changes no optimal policy, but unscaled returns of order ``T`` let the
   value loss dominate Stable-Baselines3's joint gradient clipping.
+- *Or the metric itself* (``reward="metric"``, ours after Ng, Harada and Russell 1999): the
+  episode's last step is rewarded with minus the task's own metric on the
+  episode's (padded) trajectory, the number the evaluation reads, and every
+  step with the potential-based shaping ``gamma * Phi(s') - Phi(s)``, ``Phi`` minus the route left
+  (``0`` once the episode has ended). Shaping of that form changes no optimal
+  policy, so the only thing rewarded in the end is the metric; the dense
+  reward above averages the distance over the episode while the metric reads
+  only its end (and, on trajectory tasks, the closest pass of the waypoint).
 - *The step limit is a termination*, not a truncation: the phase ``t / T``
   is observed, so the horizon is part of the state and nothing lies beyond
   it to bootstrap from.
@@ -91,6 +99,77 @@ def observation_dim(task: Task, code_dim: int | None = None) -> int:
     return task.controller_dim + code_slot(task, code_dim) + 1
 
 
+#: The rewards :class:`InstructionEnv` can give (ours): the dense distance to the current target, or the
+#: task's metric at the end with potential-based shaping.
+REWARDS = ("dense", "metric")
+
+
+class EpisodeReward:
+    """The reward of one episode of an :class:`InstructionEnv`, step by step (the book, chapter 5; ours).
+
+    ``dense``: ``-||o_t - current target|| / T`` (with the route left and the
+    charge for an early end, as the env's switches say). ``metric``: every step
+    ``gamma * Phi(s') - Phi(s)``, ``Phi(s) = -(route left) / T`` and ``Phi = 0``
+    once the episode has ended, and the last step also ``-score``, the task's
+    metric on the episode's trajectory. :class:`InstructionEnv` and the batched
+    :class:`~goalmap.baselines.vec_env.InstructionVecEnv` both step one of these per
+    episode, so their rewards are the same numbers.
+    """
+
+    def __init__(self, env: "InstructionEnv"):
+        self.env = env
+        self.k, self.passed, self.path, self.phi = 0, False, [], 0.0
+
+    def start(self, k: int, pos) -> None:
+        """A new episode of instruction ``k`` from position ``pos``."""
+        self.k, self.passed = int(k), False
+        self.path = [np.array(pos[:2], dtype=np.float32)]
+        self.phi = -self._route(pos) * self.env.scale
+
+    def _route(self, pos) -> float:
+        """The route left from ``pos``: to the current target, and on from the waypoint if not yet passed."""
+        e = self.env
+        c = e._way[self.k] if e._is_traj and not self.passed else e._tgt[self.k]
+        dist = math.hypot(float(pos[0]) - c[0], float(pos[1]) - c[1])
+        return dist + (e._leg[self.k] if e._is_traj and not self.passed else 0.0)
+
+    def step(self, pos, t: int, ended: bool) -> tuple[float, float, bool]:
+        """The reward of the step that reached ``pos`` at step ``t`` (ending the episode or not); returns it,
+        the distance to the target current before the step, and whether the waypoint is now passed."""
+        e = self.env
+        c = e._way[self.k] if e._is_traj and not self.passed else e._tgt[self.k]
+        dist = math.hypot(float(pos[0]) - c[0], float(pos[1]) - c[1])
+        if e.reward_kind == "dense":
+            to_go = dist
+            if e._is_traj and not self.passed:
+                if e.remaining_route:
+                    to_go += e._leg[self.k]  # the route left: via the waypoint to the target
+                self.passed = dist <= e._r_touch
+            reward = -to_go * e.scale
+            if ended and e.charge_remaining:
+                reward *= e._T - t + 1  # as if it stayed there until T (the padded trajectory)
+            return reward, dist, self.passed
+        if e._is_traj and not self.passed:
+            self.passed = dist <= e._r_touch
+        self.path.append(np.array(pos[:2], dtype=np.float32))
+        phi = 0.0 if ended else -self._route(pos) * e.scale
+        reward = e.gamma * phi - self.phi
+        self.phi = phi
+        if ended:
+            reward -= float(self._score())
+        return reward, dist, self.passed
+
+    def _score(self) -> float:
+        """The task's metric on this episode's trajectory, padded to the horizon as the evaluation pads it."""
+        T = self.env._T
+        obs = np.zeros((1, T + 1, 2), np.float32)
+        n = len(self.path) - 1
+        obs[0, : n + 1] = np.stack(self.path)
+        lengths = np.array([n], np.int64)
+        pad_after_end(obs, lengths)
+        return float(self.env.task.score(Trajectories(obs, lengths), np.array([self.k]))[0])
+
+
 class InstructionEnv(gym.Env):
     """
     ## Description
@@ -139,13 +218,21 @@ class InstructionEnv(gym.Env):
     | `charge_remaining` | `True` | charge an early end for the rest of the horizon |
     | `scale_by_horizon` | `True` | divide the reward by `T` |
     | `remaining_route` | `True` | add `||waypoint - target||` before the waypoint is passed |
+    | `reward` | `"dense"` | `"dense"` (above) or `"metric"`: minus the task's metric at the end, plus potential-based shaping |
+    | `gamma` | `0.99` | the learner's discount, for the shaping of `reward="metric"` |
     """
 
     metadata = {"render_modes": []}
 
     def __init__(self, task: Task, *, code_dim: int | None = None, charge_remaining: bool = True,
-                 scale_by_horizon: bool = True, remaining_route: bool = True):
+                 scale_by_horizon: bool = True, remaining_route: bool = True, reward: str = "dense",
+                 gamma: float = 0.99):
         self.task = check_task(task)
+        if reward not in REWARDS:
+            raise ValueError(f"reward must be one of {REWARDS}, got {reward!r}")
+        if not 0 < gamma <= 1:
+            raise ValueError(f"gamma must lie in (0, 1], got {gamma!r}")
+        self.reward_kind, self.gamma = reward, float(gamma)
         self.code_dim = code_slot(task, code_dim)
         self.charge_remaining = bool(charge_remaining)
         self.remaining_route = bool(remaining_route)
@@ -175,6 +262,7 @@ class InstructionEnv(gym.Env):
         self._cd = task.controller_dim
         self._position = task.environment.position  # None: the observation is the position
         self._buf = np.zeros(self.observation_space.shape, np.float32)  # [observation | code | phase]
+        self._rule = EpisodeReward(self)
 
     # The current target: the waypoint until passed, then the target.
     def _current(self) -> np.ndarray:
@@ -213,6 +301,7 @@ class InstructionEnv(gym.Env):
         self._passed = False
         observed, info = self.env.reset(seed=seed)
         pos = observed if self._position is None else self._position(observed)
+        self._rule.start(self.instruction, pos)
         c = self._current()
         info.update(instruction=self.instruction, passed_waypoint=False,
                     dist_current=math.hypot(float(pos[0]) - c[0], float(pos[1]) - c[1]))
@@ -222,20 +311,10 @@ class InstructionEnv(gym.Env):
         observed, _, terminated, truncated, info = self.env.step(action)
         pos = observed if self._position is None else self._position(observed)
         self._t += 1
-        # the book, chapter 5 (ours): -||pos - current target||, before the switch at this step
-        c = self._current()
-        dist = math.hypot(float(pos[0]) - c[0], float(pos[1]) - c[1])
-        to_go = dist
-        if self._is_traj and not self._passed:
-            if self.remaining_route:
-                to_go += self._leg[self.instruction]  # the route left: via the waypoint to the target
-            self._passed = dist <= self._r_touch
-        reward = -to_go * self.scale
-        ended = terminated or truncated or self._t >= self._T
-        if ended and self.charge_remaining:
-            reward *= self._T - self._t + 1  # as if it stayed there until T (the padded trajectory)
+        ended = bool(terminated or truncated or self._t >= self._T)
+        reward, dist, self._passed = self._rule.step(pos, self._t, ended)
         info.update(instruction=self.instruction, passed_waypoint=self._passed, dist_current=dist)
-        return self._obs(observed), reward, bool(ended), False, info
+        return self._obs(observed), reward, ended, False, info
 
     def close(self):
         self.env.close()
