@@ -576,3 +576,66 @@ def test_the_joint_encoder_reads_paraphrases_better_than_minilm():
         ours = np.mean([read("minilm+wordllama", name, s) for s in (0, 1, 2)])
         base = np.mean([read("minilm", name, s) for s in (0, 1, 2)])
         assert ours > base, (name, ours, base)
+
+
+# -- understanding: a confidence, and names the arena does not have ------------------------------------
+from goalmap.language.understanding import (  # noqa: E402
+    NO_TARGET,
+    Understanding,
+    absent_names,
+    calibration_half,
+    no_target_sentences,
+)
+
+
+def test_the_confidence_ranks_a_sentence_among_held_out_ones():
+    x, labels, centres, frame_dirs = _clusters(seed=1)
+    rng = np.random.default_rng(2)
+    held_out = centres[labels[:20]] + frame_dirs[rng.integers(3, size=20)] + 0.05 * rng.normal(size=(20, 20))
+    u = Understanding.fit(x, labels, held_out)
+    typical = u.confidence(held_out)
+    assert typical.min() > 0 and typical.max() == 1.0 and np.all((0 <= typical) & (typical <= 1))
+    far = u.confidence(50 * rng.normal(size=(5, 20)))  # nothing like any instruction's sentences
+    assert np.all(far == 0.0)
+    back = Understanding.from_state(json.loads(json.dumps(u.state())))
+    np.testing.assert_array_equal(back.confidence(held_out), typical)  # exact round trip, through JSON
+    with pytest.raises(ValueError, match="labels"):
+        Understanding.fit(x, labels[:-1], held_out)
+    with pytest.raises(ValueError, match="calibration_embeddings"):
+        Understanding.fit(x, labels, held_out[:, :3])
+    with pytest.raises(ValueError, match="embeddings"):
+        u.score(np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="Understanding"):
+        Understanding.from_state({"means": []})
+
+
+def test_labels_the_arena_does_not_have_are_named():
+    assert absent_names("go to target T9", 5, 0) == ["T9"]
+    assert absent_names("pass w1, then reach t4", 5, 2) == []
+    assert absent_names("pass W2 then T5", 5, 2) == ["W2", "T5"]
+    assert absent_names("reach the blue target", 5, 0) == [] and absent_names("the T10 model", 5, 0) == ["T10"]
+    with pytest.raises(TypeError, match="sentence"):
+        absent_names(3, 5, 0)
+
+
+def test_the_no_target_sentences_split_in_two_fixed_halves():
+    cal, meas = no_target_sentences("calibration"), no_target_sentences("measured")
+    assert len(cal) + len(meas) == len(no_target_sentences()) == sum(len(v) for v in NO_TARGET.values())
+    assert not {s for s, _ in cal} & {s for s, _ in meas} and {k for _, k in meas} == set(NO_TARGET)
+    assert calibration_half([1, 2, 3, 4, 5]) == ([1, 3, 5], [2, 4])
+    with pytest.raises(ValueError, match="half"):
+        no_target_sentences("test")
+
+
+def test_an_english_task_refuses_what_names_no_target():
+    _extra("sentence_transformers")
+    task = goalmap.make_task("masspoint-goal", instruction_set="english", seed=0)
+    conf, absent = task.language.understood(["purple monkey dishwasher", "make me a sandwich", "go to T9",
+                                             "go to the leftmost target"])
+    assert conf[0] < 0.05 and conf[1] < 0.05 and absent[2] == ["T9"] and conf[3] >= 0.05
+    # calibrated on half of the paraphrases: the other half is mostly above the default threshold
+    from goalmap.language.understanding import MIN_CONFIDENCE
+
+    _, measured = calibration_half(task.language.split("paraphrase"))
+    para, _ = task.language.understood([s for s, _ in measured])
+    assert np.mean(para >= MIN_CONFIDENCE) >= 0.8

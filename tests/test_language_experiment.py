@@ -253,13 +253,22 @@ def test_cli_trains_saves_and_says(tmp_path, capsys):
     sentence, k = task.sentence_splits["paraphrase"][0]
     for said, expect in ((sentence, f"meant as: {task.meanings[k]} (from the paraphrase split)"),
                          ("please head for the target furthest to the left", "meant as: reach target 2 (from its "
-                                                                              "grammar)"),
-                         ("sing me a song", "meant as: unknown")):
+                                                                              "grammar)")):
         assert main(["follow", "reacher-goal", "--load", str(out), "--say", said]) == 0
         text = capsys.readouterr().out
         assert expect in text and "goal: (" in text and "buffer entry" in text, text
-        if "unknown" not in expect:
-            assert "score 0." in text and "success" in text
+        assert "score 0." in text and "success" in text and "confidence: " in text
+    # a sentence that names no target is refused: the robot does not move, and the follower says why;
+    # so is one naming a target the arena does not have, whatever its confidence; 0 turns the first check off
+    for said, why in (("sing me a song", "confidence 0.00 is below 0.05"), ("go to T9", "names T9")):
+        assert main(["follow", "reacher-goal", "--load", str(out), "--say", said]) == 0
+        text = capsys.readouterr().out
+        assert why in text and "the robot does not move" in text and "buffer entry" not in text, text
+    assert main(["follow", "reacher-goal", "--load", str(out), "--say", "sing me a song", "--min-confidence", "0"]) == 0
+    assert "buffer entry" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as stop:
+        main(["follow", "reacher-goal", "--load", str(out), "--say", "x", "--min-confidence", "2"])
+    assert stop.value.code == 2 and "--min-confidence" in capsys.readouterr().err
     # the loaded follower is the saved one: the same choice as in the training run
     follower = goalmap.InstructionFollower.load(out)
     from goalmap.method.say import load_task, say
@@ -270,6 +279,30 @@ def test_cli_trains_saves_and_says(tmp_path, capsys):
     assert a.entry == b.entry and a.score == b.score and a.meant == k and a.how == "paraphrase"
     assert main(["follow", "reacher-goal", "--load", str(out)]) == 0  # every instruction, as a table
     assert "mean score" in capsys.readouterr().out
+
+
+def test_a_session_of_sentences_loads_the_model_once(tmp_path, capsys, monkeypatch):
+    # `--say -` reads one sentence per line from standard input: the sentence model is loaded once, and
+    # every sentence answered (the nonsense refused, the instructions followed)
+    import io
+
+    from goalmap.cli import main
+    from goalmap.language import sentences
+
+    out = tmp_path / "english"
+    assert main(["follow", "masspoint-goal", "--instruction-set", "english", "--budget-steps", "1000", "--demos", "1",
+                 "--save", str(out), "--quiet"]) == 0
+    capsys.readouterr()
+    loads = []
+    real = sentences.load_encoder
+    monkeypatch.setattr(sentences, "load_encoder", lambda *a, **k: loads.append(a) or real(*a, **k))
+    lines = ["go to the leftmost target", "", "purple monkey dishwasher", "make me a sandwich", "Please go to the red target"]
+    monkeypatch.setattr("sys.stdin", io.StringIO("\n".join(lines) + "\n"))
+    assert main(["follow", "masspoint-goal", "--load", str(out), "--say", "-"]) == 0
+    text = capsys.readouterr().out
+    assert text.count("said: ") == 4 and text.count("the robot does not move") == 2, text
+    assert "said: 'purple monkey dishwasher'" in text and text.count("buffer entry") == 2
+    assert len(loads) == 1  # one task, one encoder, for the whole session
 
 
 def test_cli_say_errors(tmp_path, capsys):

@@ -38,8 +38,13 @@ def add_follow_parser(sub) -> None:
     p.add_argument("--load", type=Path, default=None, metavar="DIR",
                    help="follow with the follower saved in DIR (no exploration, no fit)")
     p.add_argument("--say", action="append", default=None, metavar="SENTENCE",
-                   help="follow this typed English sentence (repeatable): prints the goal, the buffer entry and, "
-                        "when known, the score against the instruction it was meant as")
+                   help="follow this typed English sentence (repeatable; '-' reads one sentence per line from "
+                        "standard input, the sentence model loaded once for all): prints its confidence, then the "
+                        "goal, the buffer entry and, when known, the score against the instruction it was meant as; "
+                        "or why it was refused")
+    p.add_argument("--min-confidence", type=unit_interval, default=None, metavar="C",
+                   help="with --say: refuse (do not move for) a sentence whose confidence is below C, in [0, 1] "
+                        "(default 0.05: less typical than 95%% of held-out paraphrases; 0: never on confidence)")
     p.add_argument("--seed", type=seed_arg, default=0, help="seed of every random draw, in [0, 2**32) (default 0)")
     p.add_argument("--search", choices=("cem", "enumerate"), default=None,
                    help="goal search: CEM then the nearest buffer goal, or enumeration (default: the task's "
@@ -61,12 +66,38 @@ def add_follow_parser(sub) -> None:
 FIGURE_PANELS = 25
 
 
+def unit_interval(text: str) -> float:
+    """A number in ``[0, 1]`` (for argparse)."""
+    import argparse
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number in [0, 1], got {text!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be a number in [0, 1], got {text!r}")
+    return value
+
+
+def _sentences(said, stdin=None):
+    """The sentences of ``--say`` flags, ``-`` read as the non-empty lines of ``stdin`` (default: sys.stdin)."""
+    import sys
+
+    for s in said:
+        if s == "-":
+            yield from (line.strip() for line in (stdin or sys.stdin) if line.strip())
+        else:
+            yield s
+
+
 def _say(follower, task, sentences, args, out) -> None:
     from goalmap.method.say import describe, say
 
-    for sentence in sentences:
-        for line in describe(task, say(follower, task, sentence, search=args.search, seed=args.seed)):
-            print(line, file=out)
+    for sentence in _sentences(sentences):
+        said = say(follower, task, sentence, search=args.search, seed=args.seed,
+                   min_confidence=getattr(args, "min_confidence", None))
+        for line in describe(task, said):
+            print(line, file=out, flush=True)
 
 
 def run_follow_loaded(args, out) -> int:

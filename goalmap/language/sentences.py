@@ -171,6 +171,30 @@ class TaskLanguage:
         emb = self.embed(sentences, cache=cache)
         return emb if self.projection is None else self.projection.transform(emb)
 
+    @property
+    def understanding(self):
+        """Whether a sentence is understood (:class:`goalmap.language.understanding.Understanding`): fitted on
+        the training sentences' embeddings, calibrated on every other paraphrase (the calibration half); built
+        at first use and kept."""
+        if getattr(self, "_understanding", None) is None:
+            from goalmap.language.understanding import Understanding, calibration_half
+
+            train = self.splits["train"]
+            calibration, _ = calibration_half(self.splits["paraphrase"])
+            self._understanding = Understanding.fit(self.embed([s for s, _ in train]),
+                                                    np.array([k for _, k in train], dtype=np.int64),
+                                                    self.embed([s for s, _ in calibration]))
+        return self._understanding
+
+    def understood(self, sentences) -> tuple[np.ndarray, list[list[str]]]:
+        """``(confidence (n,), absent names per sentence)`` of ``sentences`` (:mod:`goalmap.language.understanding`)."""
+        from goalmap.language.understanding import absent_names
+
+        sentences = list(sentences)
+        conf = self.understanding.confidence(self.embed(sentences)) if sentences else np.zeros(0)
+        absent = [absent_names(s, len(self.grammar.targets), len(self.grammar.waypoints)) for s in sentences]
+        return conf, absent
+
     def split(self, name: str) -> list[tuple[str, int]]:
         """The ``[(sentence, instruction_index), ...]`` of split ``name``."""
         if name not in self.splits:

@@ -9,9 +9,12 @@ What ``goalmap follow`` does with ``--instruction-set english`` and ``--say``:
   ``language.json`` records the English instruction set (encoder,
   projection, sizes, seed); the task is rebuilt from it (the same sentences,
   projection and codes: checked against the follower's record of its task);
-- :func:`say`: one typed sentence encoded, mapped to a goal and a buffer
-  entry, rolled out, and scored against the instruction it was meant as when
-  that is known (:meth:`goalmap.language.TaskLanguage.meaning`).
+- :func:`say`: one typed sentence encoded, given a confidence that it was
+  understood (:mod:`goalmap.language.understanding`, ours) and refused below
+  ``min_confidence`` or when it names what the arena does not have; else
+  mapped to a goal and a buffer entry, rolled out, and scored against the
+  instruction it was meant as when that is known
+  (:meth:`goalmap.language.TaskLanguage.meaning`).
 """
 
 from __future__ import annotations
@@ -107,13 +110,18 @@ class Said:
     """What :func:`say` found for one sentence."""
 
     sentence: str
-    goal: np.ndarray
+    confidence: float
+    """How typical the sentence is of the trained instructions: the share of held-out paraphrases it is at
+    least as typical as (:meth:`goalmap.language.understanding.Understanding.confidence`)."""
+    refused: str | None
+    """Why the follower did not move (``None``: it did); the fields below are then ``None``."""
+    goal: np.ndarray | None
     """The goal searched for (CEM's ``g*``, or the chosen entry's goal by enumeration)."""
-    entry: int
+    entry: int | None
     """The buffer entry whose controller was run."""
-    entry_goal: np.ndarray
+    entry_goal: np.ndarray | None
     """That entry's goal."""
-    reached: np.ndarray
+    reached: np.ndarray | None
     """The goal the rollout reached (the task's goal of the followed trajectory)."""
     read_as: int
     """The instruction whose code lies nearest the sentence's (what the follower understood)."""
@@ -122,27 +130,47 @@ class Said:
     how: str | None
     """How that is known: the split holding the sentence, or ``"grammar"``."""
     score: float | None
-    """The task's metric for ``meant`` (``None`` when unknown)."""
+    """The task's metric for ``meant`` (``None`` when unknown or refused)."""
     success: bool | None
     trajectory: object = None
 
 
-def say(follower, task, sentence: str, *, search: str | None = None, seed: int = 0) -> Said:
-    """Follow one typed ``sentence`` with ``follower`` on ``task`` (English): see :class:`Said`."""
+def say(follower, task, sentence: str, *, search: str | None = None, seed: int = 0,
+        min_confidence: float | None = None) -> Said:
+    """Follow one typed ``sentence`` with ``follower`` on ``task`` (English): see :class:`Said`.
+
+    ``min_confidence``: refuse (do not move) below this confidence; ``None``:
+    :data:`goalmap.language.understanding.MIN_CONFIDENCE`; ``0``: never refuse on confidence (a sentence naming
+    a label the arena does not have is still refused)."""
+    from goalmap.language.understanding import MIN_CONFIDENCE
+
     language = _english(task)
     if not isinstance(sentence, str) or not sentence.strip():
         raise ValueError(f"sentence must be a non-empty string, got {sentence!r}")
+    least = MIN_CONFIDENCE if min_confidence is None else float(min_confidence)
+    if not 0.0 <= least <= 1.0:
+        raise ValueError(f"min_confidence must lie in [0, 1], got {min_confidence!r}")
+    conf, absent = language.understood([sentence])
+    confidence = float(conf[0])
     code = task.encode_sentences([sentence])
-    sel = follower.select(code, search=search, seed=seed)
-    trajectory = task.rollout(sel.params)
     ref = np.asarray(task.instructions, dtype=np.float64)
     read_as = int(np.argmin(((ref - code.astype(np.float64)) ** 2).sum(axis=1)))
     meant, how = language.meaning(sentence)
+    refused = None
+    if absent[0]:
+        refused = f"it names {', '.join(absent[0])}, which this arena does not have"
+    elif confidence < least:
+        refused = (f"confidence {confidence:.2f} is below {least:.2f}: the sentence is less typical of the "
+                   f"trained instructions than {1 - least:.0%} of held-out paraphrases")
+    if refused is not None:
+        return Said(sentence, confidence, refused, None, None, None, None, read_as, meant, how, None, None)
+    sel = follower.select(code, search=search, seed=seed)
+    trajectory = task.rollout(sel.params)
     score = success = None
     if meant is not None:
         score = float(task.score(trajectory, np.array([meant]))[0])
         success = bool(task.success(score))
-    return Said(sentence, sel.goals[0], int(sel.index[0]), np.asarray(sel.entry_goals[0]).copy(),
+    return Said(sentence, confidence, None, sel.goals[0], int(sel.index[0]), np.asarray(sel.entry_goals[0]).copy(),
                 task.goals(trajectory)[0], read_as, meant, how, score, success, trajectory)
 
 
@@ -152,9 +180,12 @@ def describe(task, said: Said) -> list[str]:
         return ", ".join(f"{v:+.3f}" for v in np.asarray(g, dtype=np.float64))
 
     lines = [f"said: {said.sentence!r}",
-             f"  read as: {task.meanings[said.read_as]} (the nearest instruction code)",
-             f"  goal: ({pts(said.goal)}); buffer entry {said.entry} (its goal ({pts(said.entry_goal)})); "
-             f"reached ({pts(said.reached)})"]
+             f"  confidence: {said.confidence:.2f} (the share of held-out paraphrases it is at least as typical as)"]
+    if said.refused is not None:
+        return lines + [f"  not followed: {said.refused}; the robot does not move"]
+    lines += [f"  read as: {task.meanings[said.read_as]} (the nearest instruction code)",
+              f"  goal: ({pts(said.goal)}); buffer entry {said.entry} (its goal ({pts(said.entry_goal)})); "
+              f"reached ({pts(said.reached)})"]
     if said.meant is None:
         lines.append("  meant as: unknown (not a sentence of the task's splits, and its grammar names no single "
                      "instruction in it): no score")
