@@ -633,9 +633,57 @@ def test_an_english_task_refuses_what_names_no_target():
     conf, absent = task.language.understood(["purple monkey dishwasher", "make me a sandwich", "go to T9",
                                              "go to the leftmost target"])
     assert conf[0] < 0.05 and conf[1] < 0.05 and absent[2] == ["T9"] and conf[3] >= 0.05
-    # calibrated on half of the paraphrases: the other half is mostly above the default threshold
-    from goalmap.language.understanding import MIN_CONFIDENCE
+    # calibrated on half of each held-out split: the other halves are mostly above the default threshold
+    from goalmap.language.understanding import MIN_CONFIDENCE, calibration_sentences, measured_sentences
 
-    _, measured = calibration_half(task.language.split("paraphrase"))
-    para, _ = task.language.understood([s for s, _ in measured])
-    assert np.mean(para >= MIN_CONFIDENCE) >= 0.8
+    calibration, measured = calibration_sentences(task.language.splits), measured_sentences(task.language.splits)
+    assert not {s for s, _ in calibration} & {s for v in measured.values() for s, _ in v}
+    for split in ("paraphrase", "new-words"):
+        conf, _ = task.language.understood([s for s, _ in measured[split]])
+        assert np.mean(conf >= MIN_CONFIDENCE) >= 0.8, split
+
+
+# -- relations: "the rightmost", "the second from the left" ------------------------------------------------
+from goalmap.language.relations import MARGIN, ground, parse, referent, relational_split  # noqa: E402
+
+ARC = np.array([[-0.7, 0.2], [-0.4, 0.7], [0.0, 0.5], [0.4, 0.7], [0.7, 0.2]])  # masspoint-goal's targets
+
+
+def test_a_relation_is_parsed_once_and_applied_to_the_points():
+    assert parse("Go to the rightmost target") == ("side", "right", 1)
+    assert parse("please reach the second one from the left") == ("side", "left", 2)
+    assert parse("head for the target furthest to the left") == ("side", "left", 1)
+    assert parse("go to the target nearest the start") == ("start", 1)
+    assert parse("go to the blue target") is None
+    assert parse("the leftmost or the rightmost") is None  # two relations: none
+    assert referent(("side", "right", 1), ARC) == 4 and referent(("side", "left", 2), ARC) == 1
+    assert referent(("side", "top", 1), ARC) is None  # targets 1 and 3 tie for the top
+    assert referent(("side", "left", 6), ARC) is None
+    assert referent(("start", -1), ARC, start=[0.0, -0.8]) is None  # 1 and 3 are as far
+    assert referent(("start", 1), ARC, start=[0.0, -0.8]) in (0, 4, None)
+    assert ground("go to the rightmost target", ARC) == 4 and ground("go to the blue one", ARC) is None
+    with pytest.raises(ValueError, match="start"):
+        referent(("start", 1), ARC)
+    with pytest.raises(ValueError, match="points"):
+        referent(("side", "left", 1), ARC[:1])
+
+
+def test_the_relational_split_names_only_unambiguous_targets():
+    pairs = relational_split(ARC, [0.0, -0.8])
+    assert len(pairs) == len({s for s, _ in pairs}) > 20
+    for sentence, k in pairs:
+        assert ground(sentence, ARC, [0.0, -0.8]) == k, sentence  # the parser reads every phrasing of the split
+    # moved by less than the margin, two targets tie: no sentence names either by that ordering
+    close = ARC.copy()
+    close[4, 0] = close[3, 0] + MARGIN / 2
+    assert not any(s.startswith("Go to the rightmost") for s, _ in relational_split(close, [0.0, -0.8]))
+
+
+def test_roc_and_its_area():
+    from goalmap.experiments.catalog.understanding import auc, roc_curve
+
+    fpr, tpr = roc_curve([3.0, 2.0, 1.0], [0.0, -1.0])
+    assert fpr[0] == 0 and tpr[0] == 0 and fpr[-1] == 1 and tpr[-1] == 1
+    assert auc([3.0, 2.0], [0.0, 1.0]) == 1.0 and auc([0.0], [1.0]) == 0.0 and auc([1.0], [1.0]) == 0.5
+    with pytest.raises(ValueError, match="positive"):
+        auc([], [1.0])

@@ -296,13 +296,15 @@ def test_a_session_of_sentences_loads_the_model_once(tmp_path, capsys, monkeypat
     loads = []
     real = sentences.load_encoder
     monkeypatch.setattr(sentences, "load_encoder", lambda *a, **k: loads.append(a) or real(*a, **k))
-    lines = ["go to the leftmost target", "", "purple monkey dishwasher", "make me a sandwich", "Please go to the red target"]
+    lines = ["go to the rightmost target", "", "purple monkey dishwasher", "make me a sandwich", "Please go to the red target"]
     monkeypatch.setattr("sys.stdin", io.StringIO("\n".join(lines) + "\n"))
     assert main(["follow", "masspoint-goal", "--load", str(out), "--say", "-"]) == 0
     text = capsys.readouterr().out
     assert text.count("said: ") == 4 and text.count("the robot does not move") == 2, text
     assert "said: 'purple monkey dishwasher'" in text and text.count("buffer entry") == 2
     assert len(loads) == 1  # one task, one encoder, for the whole session
+    # the relation is read against where the demonstrations end, not by the embedding (which reads it as 0)
+    assert "read as: reach target 4 (named by its relation to the other targets" in text
 
 
 def test_cli_say_errors(tmp_path, capsys):

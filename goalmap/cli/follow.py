@@ -44,7 +44,7 @@ def add_follow_parser(sub) -> None:
                         "or why it was refused")
     p.add_argument("--min-confidence", type=unit_interval, default=None, metavar="C",
                    help="with --say: refuse (do not move for) a sentence whose confidence is below C, in [0, 1] "
-                        "(default 0.05: less typical than 95%% of held-out paraphrases; 0: never on confidence)")
+                        "(default 0.05: less typical than 95%% of held-out sentences; 0: never on confidence)")
     p.add_argument("--seed", type=seed_arg, default=0, help="seed of every random draw, in [0, 2**32) (default 0)")
     p.add_argument("--search", choices=("cem", "enumerate"), default=None,
                    help="goal search: CEM then the nearest buffer goal, or enumeration (default: the task's "

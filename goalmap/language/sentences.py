@@ -174,13 +174,13 @@ class TaskLanguage:
     @property
     def understanding(self):
         """Whether a sentence is understood (:class:`goalmap.language.understanding.Understanding`): fitted on
-        the training sentences' embeddings, calibrated on every other paraphrase (the calibration half); built
-        at first use and kept."""
+        the training sentences' embeddings, calibrated on the calibration half of every held-out split
+        (:func:`goalmap.language.understanding.calibration_sentences`); built at first use and kept."""
         if getattr(self, "_understanding", None) is None:
-            from goalmap.language.understanding import Understanding, calibration_half
+            from goalmap.language.understanding import Understanding, calibration_sentences
 
             train = self.splits["train"]
-            calibration, _ = calibration_half(self.splits["paraphrase"])
+            calibration = calibration_sentences(self.splits)
             self._understanding = Understanding.fit(self.embed([s for s, _ in train]),
                                                     np.array([k for _, k in train], dtype=np.int64),
                                                     self.embed([s for s, _ in calibration]))

@@ -20,9 +20,12 @@ the blue target". Two checks decide whether it should move at all:
 
 The **confidence** is the score's rank among those of held-out sentences of
 the task: the share of the *calibration* sentences (every other sentence of
-the paraphrase split, which training never sees; the others are kept for
-measuring) that score at or below it. A confidence of 0.05 means the
-sentence is less typical than 95% of held-out paraphrases. A follower
+each held-out split, paraphrases, new words and compositions, which training
+never sees; the others are kept for measuring, :func:`calibration_sentences`)
+that score at or below it. A confidence of 0.05 means the sentence is less
+typical than 95% of held-out sentences. (Calibrated on paraphrases alone,
+it refused most sentences with held-out words, which are less typical still:
+the calibration took every held-out split after that was seen.) A follower
 refuses a sentence whose confidence is below its ``min_confidence``
 (:data:`MIN_CONFIDENCE` by default, set before any measurement) or that names
 something absent, and says why.
@@ -41,9 +44,10 @@ import numpy as np
 
 from goalmap.language.projection import ledoit_wolf_shrinkage
 
-__all__ = ["MIN_CONFIDENCE", "NO_TARGET", "Understanding", "absent_names", "calibration_half", "no_target_sentences"]
+__all__ = ["MIN_CONFIDENCE", "NO_TARGET", "Understanding", "absent_names", "calibration_half", "calibration_sentences",
+           "measured_sentences", "no_target_sentences"]
 
-#: The default least confidence a follower acts on: refuse what is less typical than 95% of held-out paraphrases.
+#: The default least confidence a follower acts on: refuse what is less typical than 95% of held-out sentences.
 MIN_CONFIDENCE = 0.05
 
 #: Sentences that name no target of either arena, by kind (ours; neither split is used to fit anything).
@@ -68,6 +72,17 @@ NO_TARGET = {
 def calibration_half(items: list) -> tuple[list, list]:
     """``(calibration, measured)``: every other item from the first, and the rest (a fixed rule, no draw)."""
     return list(items[0::2]), list(items[1::2])
+
+
+def calibration_sentences(splits: dict) -> list[tuple[str, int]]:
+    """The calibration sentences of a task's ``splits`` (:attr:`goalmap.language.TaskLanguage.splits`): the
+    calibration half (:func:`calibration_half`) of every held-out split, in the splits' order."""
+    return [pair for name, pairs in splits.items() if name != "train" for pair in calibration_half(pairs)[0]]
+
+
+def measured_sentences(splits: dict) -> dict:
+    """``split -> [(sentence, instruction), ...]``: the other half of each held-out split, kept for measuring."""
+    return {name: calibration_half(pairs)[1] for name, pairs in splits.items() if name != "train"}
 
 
 def no_target_sentences(half: str | None = None) -> list[tuple[str, str]]:

@@ -66,6 +66,18 @@ class Selection:
     enumerated; on a relabelled buffer, the pair of its path that was matched)."""
 
 
+def demo_places(demo_tr, idx, n_instructions: int) -> dict:
+    """Where the demonstrations start and end: ``{"demo_start": [x, y], "demo_ends": [[x, y] or None, ...]}``,
+    the mean first observation of all of them and, per instruction, the mean last observation of its own
+    (``None`` for an instruction with none). What a relation such as "the rightmost target" is read against
+    (:func:`goalmap.language.relations.ground`): the follower's own data, not the arena's coordinates."""
+    obs, lengths = np.asarray(demo_tr.obs, dtype=np.float64), np.asarray(demo_tr.lengths)
+    last = obs[np.arange(len(obs)), lengths]
+    idx = np.asarray(idx)
+    ends = [last[idx == k].mean(axis=0).round(6).tolist() if np.any(idx == k) else None for k in range(n_instructions)]
+    return {"demo_start": obs[:, 0].mean(axis=0).round(6).tolist(), "demo_ends": ends}
+
+
 class InstructionFollower:
     """Maps instruction codes to controllers of a buffer through goals (see the module docstring).
 
@@ -201,6 +213,7 @@ class InstructionFollower:
             "n_demos": int(len(idx)), "seed": int(seed), "buffer_entries": int(len(self.buffer)),
             "buffer_steps": int(self.buffer.steps), "task": task.identity(),
             **({} if demo_codes is None else {"demo_codes": "own"}),  # each demo's own code (Demos.codes)
+            **demo_places(demo_tr, idx, task.n_instructions),
         }
 
     def fit_distance(self, task, demos, *, seed: int = 0) -> "InstructionFollower":

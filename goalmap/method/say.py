@@ -111,7 +111,7 @@ class Said:
 
     sentence: str
     confidence: float
-    """How typical the sentence is of the trained instructions: the share of held-out paraphrases it is at
+    """How typical the sentence is of the trained instructions: the share of held-out sentences it is at
     least as typical as (:meth:`goalmap.language.understanding.Understanding.confidence`)."""
     refused: str | None
     """Why the follower did not move (``None``: it did); the fields below are then ``None``."""
@@ -133,6 +133,8 @@ class Said:
     """The task's metric for ``meant`` (``None`` when unknown or refused)."""
     success: bool | None
     trajectory: object = None
+    grounded: bool = False
+    """Whether a relation to the other targets named the instruction (ours), rather than the embedding."""
 
 
 def say(follower, task, sentence: str, *, search: str | None = None, seed: int = 0,
@@ -156,12 +158,15 @@ def say(follower, task, sentence: str, *, search: str | None = None, seed: int =
     ref = np.asarray(task.instructions, dtype=np.float64)
     read_as = int(np.argmin(((ref - code.astype(np.float64)) ** 2).sum(axis=1)))
     meant, how = language.meaning(sentence)
+    grounded = _grounded(follower, task, sentence)
     refused = None
     if absent[0]:
         refused = f"it names {', '.join(absent[0])}, which this arena does not have"
+    elif grounded is not None:  # a relation to the others, read against where the demonstrations end (ours)
+        code, read_as = np.asarray(task.instructions[grounded:grounded + 1], dtype=np.float32), grounded
     elif confidence < least:
         refused = (f"confidence {confidence:.2f} is below {least:.2f}: the sentence is less typical of the "
-                   f"trained instructions than {1 - least:.0%} of held-out paraphrases")
+                   f"trained instructions than {1 - least:.0%} of held-out sentences")
     if refused is not None:
         return Said(sentence, confidence, refused, None, None, None, None, read_as, meant, how, None, None)
     sel = follower.select(code, search=search, seed=seed)
@@ -171,7 +176,18 @@ def say(follower, task, sentence: str, *, search: str | None = None, seed: int =
         score = float(task.score(trajectory, np.array([meant]))[0])
         success = bool(task.success(score))
     return Said(sentence, confidence, None, sel.goals[0], int(sel.index[0]), np.asarray(sel.entry_goals[0]).copy(),
-                task.goals(trajectory)[0], read_as, meant, how, score, success, trajectory)
+                task.goals(trajectory)[0], read_as, meant, how, score, success, trajectory, grounded is not None)
+
+
+def _grounded(follower, task, sentence: str) -> int | None:
+    """The instruction ``sentence`` names by a relation to the others (goal tasks), read against the
+    follower's record of where its demonstrations end; ``None`` otherwise (:mod:`goalmap.language.relations`)."""
+    from goalmap.language.relations import ground
+
+    ends, start = follower.info.get("demo_ends"), follower.info.get("demo_start")
+    if task.kind != "goal" or not ends or any(e is None for e in ends):
+        return None
+    return ground(sentence, np.asarray(ends, dtype=np.float64), start)
 
 
 def describe(task, said: Said) -> list[str]:
@@ -180,10 +196,12 @@ def describe(task, said: Said) -> list[str]:
         return ", ".join(f"{v:+.3f}" for v in np.asarray(g, dtype=np.float64))
 
     lines = [f"said: {said.sentence!r}",
-             f"  confidence: {said.confidence:.2f} (the share of held-out paraphrases it is at least as typical as)"]
+             f"  confidence: {said.confidence:.2f} (the share of held-out sentences it is at least as typical as)"]
     if said.refused is not None:
         return lines + [f"  not followed: {said.refused}; the robot does not move"]
-    lines += [f"  read as: {task.meanings[said.read_as]} (the nearest instruction code)",
+    how_read = ("named by its relation to the other targets (where the demonstrations end)" if said.grounded
+                else "the nearest instruction code")
+    lines += [f"  read as: {task.meanings[said.read_as]} ({how_read})",
               f"  goal: ({pts(said.goal)}); buffer entry {said.entry} (its goal ({pts(said.entry_goal)})); "
               f"reached ({pts(said.reached)})"]
     if said.meant is None:

@@ -14,7 +14,8 @@ from goalmap.plots.arenas import draw_trajectories
 from goalmap.plots.follower import draw_heatmap, goal_grid
 
 __all__ = ["LABELS", "SPLIT_MARKERS", "draw_distance_map", "draw_embedding", "draw_said", "draw_split_bars",
-           "figure_distance_maps", "figure_embeddings", "figure_said", "figure_splits", "label", "pca_2d",
+           "figure_distance_maps", "figure_embeddings", "figure_refusal_roc", "figure_said", "figure_splits", "label",
+           "pca_2d",
            "split_markdown"]
 
 #: One marker per split of sentences (:data:`goalmap.language.SPLITS`).
@@ -94,8 +95,15 @@ def draw_distance_map(ax, follower, task, code, *, instruction=None, resolution:
 
 def draw_said(ax, task, said, *, title: str | None = None):
     """A typed sentence followed (a :class:`goalmap.method.say.Said`): the arena (its meant instruction ringed),
-    the followed trajectory in the colour of the instruction it was read as, and the goal searched for."""
+    the followed trajectory in the colour of the instruction it was read as, and the goal searched for; a
+    refused sentence leaves the arena empty but for the word "refused"."""
     draw_arena(ax, task, instruction=said.meant, labels=True, route=False)
+    if said.refused is not None:
+        ax.text(0.5, 0.5, "refused: the robot\ndoes not move", transform=ax.transAxes, ha="center", va="center",
+                fontsize=10, color="#b2182b", bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "#b2182b"})
+        if title is not None:
+            ax.set_title(title)
+        return ax
     color = instruction_colors(task.n_instructions)[said.read_as]
     draw_trajectories(ax, said.trajectory, color=color, alpha=0.95, lw=2.0)
     g = np.asarray(said.goal, dtype=np.float64)
@@ -230,8 +238,8 @@ def figure_said(task, saids, *, save_to=None, cols: int = 2):
     fig = Figure(layout="constrained")
     axes = panel_grid(fig, len(saids), cols=cols, row_height=4.0, extra_height=0.2)
     for ax, said in zip(axes, saids):
-        outcome = "meaning unknown" if said.meant is None else \
-            f"{said.score:.3f} {'ok' if said.success else 'miss'}"
+        outcome = (f"refused (confidence {said.confidence:.2f})" if said.refused is not None else
+                   "meaning unknown" if said.meant is None else f"{said.score:.3f} {'ok' if said.success else 'miss'}")
         title = wrap_text(f"\u201c{said.sentence}\u201d", BOOK_WIDTH_IN / cols - 0.3) + f"\n{outcome}"
         draw_said(ax, task, said, title=title)
     return save_figure(fig, save_to)
@@ -250,4 +258,35 @@ def figure_splits(rows, tasks, *, save_to=None):
         draw_split_bars(ax, rows, task)
         ax.tick_params(axis="x", labelrotation=20)
     legend_below(fig, max_cols=3)
+    return save_figure(fig, save_to)
+
+
+#: The colour of each task's line in :func:`figure_refusal_roc`.
+TASK_COLORS = {"masspoint-goal": "#1f77b4", "masspoint-traj": "#9ecae1", "reacher-goal": "#d62728",
+               "reacher-traj": "#ff9896"}
+
+
+def figure_refusal_roc(rows, *, save_to=None):
+    """The ROC of the confidence (:func:`goalmap.experiments.catalog.understanding.refusal_rates`), one line
+    per task: the share of no-target sentences accepted against the share of held-out sentences accepted, as
+    the threshold moves; a dot where the default ``min_confidence`` puts it."""
+    from matplotlib.figure import Figure
+
+    from goalmap.plots.experiments import legend_below
+    from goalmap.plots.style import BOOK_WIDTH_IN, save_figure
+
+    fig = Figure(figsize=(min(BOOK_WIDTH_IN, 5.0), 4.2), layout="constrained")
+    ax = fig.add_subplot()
+    for r in rows:
+        color = TASK_COLORS.get(r["task"])
+        ax.step(r["fpr"], r["tpr"], where="post", color=color, lw=1.6, label=f"{r['task']} (area {r['auc']:.2f})",
+                gid=f"roc-{r['task']}")
+        ax.plot(*r["point"], "o", color=color, ms=6, mec="black", mew=0.6, zorder=5)
+    ax.plot([0, 1], [0, 1], ls=":", color="grey", lw=0.8)
+    ax.set_xlim(-0.02, 1.02)
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xlabel("no-target sentences accepted")
+    ax.set_ylabel("held-out sentences accepted")
+    ax.grid(True, alpha=0.3)
+    legend_below(fig, max_cols=2)
     return save_figure(fig, save_to)

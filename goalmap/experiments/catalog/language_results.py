@@ -8,7 +8,7 @@ import numpy as np
 from goalmap.experiments.catalog.language import METHODS, SPLIT_ORDER
 from goalmap.tasks import make_task
 
-__all__ = ["buffer_ceiling", "page_numbers", "paraphrase_check", "split_table"]
+__all__ = ["CEILING_LEVEL", "buffer_ceiling", "ceiling_check", "page_numbers", "paraphrase_check", "split_table"]
 
 
 def split_table(records: list, *, budget: int | None = None) -> list[dict]:
@@ -127,6 +127,35 @@ def paraphrase_check(records: list, *, split: str = "paraphrase", level: float =
     return rows
 
 
+#: The bar for held-out paraphrases, against the buffer: at every budget, at least this
+#: share of what the buffer's best entries reach (:func:`ceiling_check`).
+CEILING_LEVEL = 0.9
+
+
+def ceiling_check(records: list, ceilings: dict, *, split: str = "paraphrase", method: str = "ours-english",
+                  level: float = CEILING_LEVEL) -> list[dict]:
+    """Per task of ``records`` with ``ceilings`` (:func:`buffer_ceiling`): at every budget of L1, the mean success
+    over seeds of ``method`` on ``split`` as a share of the buffer's ceiling there (its oracle's success rate).
+
+    Rows: ``task``, ``budgets``, ``success``, ``ceiling``, ``ratio`` (one each per budget; ``None`` where the
+    ceiling is 0), ``least`` (the least ratio), ``holds`` (``least >= level``)."""
+    rows = []
+    for task in dict.fromkeys(r["task"] for r in records):
+        mine = [r for r in records if r["task"] == task and r["method"] == method]
+        if not mine or task not in ceilings or split not in (mine[0]["curve"][-1].get("splits") or {}):
+            continue
+        budgets = [p["steps"] for p in mine[0]["curve"] if p["steps"] in ceilings[task]]
+        success = [float(np.mean([next(p for p in r["curve"] if p["steps"] == b)["splits"][split]["success"]
+                                  for r in mine])) for b in budgets]
+        ceiling = [float(ceilings[task][b]) for b in budgets]
+        ratio = [None if c <= 0 else s / c for s, c in zip(success, ceiling)]
+        known = [x for x in ratio if x is not None]
+        least = min(known) if known else None
+        rows.append({"task": task, "budgets": budgets, "success": success, "ceiling": ceiling, "ratio": ratio,
+                     "least": least, "holds": None if least is None else bool(least >= level)})
+    return rows
+
+
 def page_numbers(records: list, *, level: float = 0.8, ceilings: dict | None = None) -> dict:
     """The numbers chapter 10's prose cites (glued, never typed), by name, as text.
 
@@ -134,7 +163,9 @@ def page_numbers(records: list, *, level: float = 0.8, ceilings: dict | None = N
     hold none); ``l1-<task>-<method>-<split>-read``: how often a sentence's code lies nearest its instruction's;
     ``l1-<task>-ours-onehot``: one-hot's success; ``l1-<task>-reached``, ``-worst``, ``-onehot-at-worst``,
     ``-oracle-at-worst`` (with ``ceilings``: :func:`buffer_ceiling`), ``-holds``: :func:`paraphrase_check`;
-    ``l1-level``, ``l1-seeds``, ``l1-budget`` (the last GEP budget).
+    ``l1-level``, ``l1-seeds``, ``l1-budget`` (the last GEP budget); with ``ceilings``, ``l1-ceiling-level`` and
+    per task ``l1-<task>-least-ratio`` (:func:`ceiling_check`'s least share of the ceiling), ``-least-at`` (its
+    budget), ``-ceiling-holds``.
     """
     from goalmap.envs import split_task_name, task_names
 
@@ -162,6 +193,14 @@ def page_numbers(records: list, *, level: float = 0.8, ceilings: dict | None = N
         out[f"l1-{task}-oracle-at-worst"] = "n/a" if c is None or c["oracle_at_worst"] is None else \
             f"{c['oracle_at_worst']:.0%}"
         out[f"l1-{task}-holds"] = "n/a" if c is None or c["holds"] is None else ("yes" if c["holds"] else "no")
+    ratios = {c["task"]: c for c in ceiling_check(records, ceilings or {})}
+    out["l1-ceiling-level"] = f"{CEILING_LEVEL:.0%}"
+    for task in task_names():
+        c = ratios.get(task)
+        at = None if c is None or c["least"] is None else c["budgets"][c["ratio"].index(c["least"])]
+        out[f"l1-{task}-least-ratio"] = "n/a" if at is None else f"{c['least']:.0%}"
+        out[f"l1-{task}-least-at"] = "n/a" if at is None else f"{at:,}"
+        out[f"l1-{task}-ceiling-holds"] = "n/a" if at is None else ("yes" if c["holds"] else "no")
     trajs = [t for t in task_names()
              if split_task_name(t)[1] == "traj" and out[f"l1-{t}-ours-english-composition"] != "n/a"]
     out["l1-composition"] = (
