@@ -384,6 +384,24 @@ def test_page_numbers_and_the_paraphrase_check():
     assert line.startswith("on masspoint-traj ours succeeds on 25% of the held-out pairs") and "85%" in line
 
 
+def test_the_ceiling_check_judges_each_budget_against_the_buffer():
+    from goalmap.experiments.catalog.language_results import ceiling_check, ceiling_markdown, page_numbers
+
+    records = _records()  # masspoint-goal: paraphrase success 0.85 at 5,000 steps (and less at 1,000)
+    rows = {r["task"]: r for r in ceiling_check(records, {"masspoint-goal": {1000: 0.0, 5000: 0.9}})}
+    mg = rows["masspoint-goal"]
+    assert mg["budgets"] == [1000, 5000] and mg["ratio"][0] is None  # a ceiling of 0: no share
+    assert mg["ratio"][1] == pytest.approx(0.85 / 0.9) and mg["least"] == mg["ratio"][1] and mg["holds"] is True
+    assert "reacher-goal" not in rows  # no ceiling given for it
+    low = ceiling_check(records, {"masspoint-goal": {5000: 1.0}})[0]
+    assert low["holds"] is False and low["least"] == pytest.approx(0.85)
+    assert "85% of 100% (85%)" in ceiling_markdown([low])
+    numbers = page_numbers(records, ceilings={"masspoint-goal": {5000: 1.0}})
+    assert numbers["l1-masspoint-goal-least-ratio"] == "85%" and numbers["l1-masspoint-goal-least-at"] == "5,000"
+    assert numbers["l1-masspoint-goal-ceiling-holds"] == "no" and numbers["l1-ceiling-level"] == "90%"
+    assert numbers["l1-reacher-goal-least-ratio"] == "n/a"
+
+
 def test_the_chapter_glues_every_number_it_cites():
     import importlib.util
     import re
@@ -402,7 +420,14 @@ def test_the_chapter_glues_every_number_it_cites():
     assert not HAND_TYPED.findall(prose), HAND_TYPED.findall(prose)
     cited = set(re.findall(r"\{glue:text\}`([^`]+)`", text))
     own = set(re.findall(r"glue\(\"([\w-]+)\"", text))  # glued by the chapter's own cells
-    assert cited and not cited - set(page_numbers(_records())) - own, cited - set(page_numbers(_records())) - own
+    from goalmap.experiments.catalog import understanding as und
+
+    refusal = [{"task": t, "auc": 0.9, "refused": {"paraphrase": 0.0, "new-words": 0.1, "no target": 0.9},
+                "by_kind": dict.fromkeys(("request", "question", "nonsense", "other object", "absent target"), 1.0)}
+               for t in ("masspoint-goal", "reacher-goal")]
+    relational = [{"task": t, "embedding": 0.4, "grounded": 1.0} for t in ("masspoint-goal", "reacher-goal")]
+    known = set(page_numbers(_records())) | set(und.page_numbers(refusal, relational)) | own
+    assert cited and not cited - known, cited - known
     for caption in re.findall(r"caption: (.*?)\n    name:", text, flags=re.S):
         assert ": " not in caption, caption  # YAML would read a mapping
 

@@ -243,8 +243,15 @@ SLOW = textwrap.dedent(
 )
 
 
-def _block_sigterm():
-    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})
+def _as_a_foreground_job(block_sigterm: bool):
+    """The child's signals as a terminal's foreground job has them: SIGINT at its default (a shell that starts a
+    job in the background without job control leaves it ignored, and Python then installs no Ctrl-C handler),
+    SIGTERM blocked if asked, as a launcher's mask can leave it."""
+    def start():
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        if block_sigterm:
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})
+    return start
 
 
 @pytest.mark.parametrize("signum, blocked", [(signal.SIGINT, False), (signal.SIGTERM, False),
@@ -258,7 +265,7 @@ def test_a_signal_to_the_sweep_alone_stops_its_workers_at_once_and_keeps_its_res
     script.write_text(SLOW)
     out = tmp_path / "results"
     proc = subprocess.Popen([sys.executable, str(script), str(out)], start_new_session=True,
-                            preexec_fn=_block_sigterm if blocked else None,
+                            preexec_fn=_as_a_foreground_job(blocked),
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.time() + 60  # until the two quick runs are written and the two long ones are in flight
     while time.time() < deadline and (len(list(out.glob("toy/*.claim"))) < 2

@@ -8,7 +8,7 @@ import numpy as np
 from goalmap.experiments.catalog.language import METHODS, SPLIT_ORDER
 from goalmap.tasks import make_task
 
-__all__ = ["CEILING_LEVEL", "buffer_ceiling", "ceiling_check", "page_numbers", "paraphrase_check", "split_table"]
+__all__ = ["CEILING_LEVEL", "buffer_ceiling", "ceiling_check", "ceiling_markdown", "page_numbers", "paraphrase_check", "split_table"]
 
 
 def split_table(records: list, *, budget: int | None = None) -> list[dict]:
@@ -154,6 +154,23 @@ def ceiling_check(records: list, ceilings: dict, *, split: str = "paraphrase", m
         rows.append({"task": task, "budgets": budgets, "success": success, "ceiling": ceiling, "ratio": ratio,
                      "least": least, "holds": None if least is None else bool(least >= level)})
     return rows
+
+
+def ceiling_markdown(rows: list[dict]) -> str:
+    """:func:`ceiling_check` rows as Markdown: per task and budget, ``success of ceiling (share)``."""
+    from goalmap.core.tables import markdown_table
+
+    budgets = list(dict.fromkeys(b for r in rows for b in r["budgets"]))
+
+    def cell(r, b):
+        if b not in r["budgets"]:
+            return ""
+        i = r["budgets"].index(b)
+        share = "n/a" if r["ratio"][i] is None else f"{r['ratio'][i]:.0%}"
+        return f"{r['success'][i]:.0%} of {r['ceiling'][i]:.0%} ({share})"
+
+    return markdown_table(["task", *[f"{b:,} steps" for b in budgets]],
+                          [[f"`{r['task']}`", *[cell(r, b) for b in budgets]] for r in rows])
 
 
 def page_numbers(records: list, *, level: float = 0.8, ceilings: dict | None = None) -> dict:

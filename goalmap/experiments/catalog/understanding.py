@@ -26,8 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["GOAL_TASKS", "auc", "refusal_markdown", "refusal_rates", "relational_markdown", "relational_rates",
-           "roc_curve"]
+__all__ = ["GOAL_TASKS", "auc", "page_numbers", "refusal_markdown", "refusal_rates", "relational_markdown",
+           "relational_rates", "roc_curve"]
 
 #: The tasks whose instructions name one target (where relations to the other targets apply).
 GOAL_TASKS = ("masspoint-goal", "reacher-goal")
@@ -166,3 +166,29 @@ def relational_markdown(rows: list[dict]) -> str:
                            "refused by the confidence"],
                           [[f"`{r['task']}`", r["n"], f"{r['embedding']:.0%}", f"{r['grounded']:.0%}",
                             f"{r['refused']:.0%}"] for r in rows])
+
+
+def page_numbers(refusal: list[dict], relational: list[dict], *, seeds: int = 5) -> dict:
+    """The numbers chapter 10's prose cites about understanding (glued, never typed), by name, as text.
+
+    ``und-min-confidence``, ``und-no-target`` (how many no-target sentences), ``und-seeds``; per task of
+    ``refusal`` (:func:`refusal_rates`) ``und-<task>-auc`` and ``und-<task>-refused-<split>`` (``no-target``
+    for the no-target sentences) and ``und-<task>-kind-<kind>``; per task of ``relational``
+    (:func:`relational_rates`) ``und-rel-<task>-embedding`` and ``-grounded``."""
+    from goalmap.language.understanding import MIN_CONFIDENCE, NO_TARGET
+
+    def key(text):
+        return text.replace(" ", "-")
+
+    out = {"und-min-confidence": f"{MIN_CONFIDENCE:g}", "und-no-target": str(sum(len(v) for v in NO_TARGET.values())),
+           "und-seeds": str(seeds)}
+    for r in refusal:
+        out[f"und-{r['task']}-auc"] = f"{r['auc']:.2f}"
+        for split, share in r["refused"].items():
+            out[f"und-{r['task']}-refused-{key(split)}"] = f"{share:.0%}"
+        for kind, share in r["by_kind"].items():
+            out[f"und-{r['task']}-kind-{key(kind)}"] = f"{share:.0%}"
+    for r in relational:
+        out[f"und-rel-{r['task']}-embedding"] = f"{r['embedding']:.0%}"
+        out[f"und-rel-{r['task']}-grounded"] = f"{r['grounded']:.0%}"
+    return out
