@@ -668,6 +668,16 @@ def test_a_relation_is_parsed_once_and_applied_to_the_points():
         referent(("side", "left", 1), ARC[:1])
 
 
+def test_a_relation_that_names_no_single_target_says_why():
+    from goalmap.language.relations import ambiguous
+
+    why = ambiguous("go to the highest one", ARC)  # targets 1 and 3 tie for the top
+    assert why is not None and "furthest to the top" in why and "no single target" in why
+    assert ambiguous("go to the rightmost target", ARC) is None  # it names one
+    assert ambiguous("go to the blue target", ARC) is None  # no relation at all
+    assert ambiguous("go to the one nearest the start", ARC) is None  # no start given: not read
+
+
 def test_the_relational_split_names_only_unambiguous_targets():
     pairs = relational_split(ARC, [0.0, -0.8])
     assert len(pairs) == len({s for s, _ in pairs}) > 20
@@ -687,3 +697,17 @@ def test_roc_and_its_area():
     assert auc([3.0, 2.0], [0.0, 1.0]) == 1.0 and auc([0.0], [1.0]) == 0.0 and auc([1.0], [1.0]) == 0.5
     with pytest.raises(ValueError, match="positive"):
         auc([], [1.0])
+
+
+def test_the_grounded_reading_replaces_only_the_codes_of_relations():
+    _extra("sentence_transformers")
+    from goalmap.tasks.splits import grounded_reading
+
+    task = goalmap.make_task("masspoint-goal", instruction_set="english", seed=0)
+    read = grounded_reading(task, {"demo_ends": ARC.tolist(), "demo_start": [0.0, -0.8]})
+    sentences = ["go to the rightmost target", "go to the blue target", "go to the highest one"]
+    codes = task.language.encode(sentences)
+    out = read(sentences, codes)
+    np.testing.assert_array_equal(out[0], np.asarray(task.instructions)[4])  # named by its relation
+    np.testing.assert_array_equal(out[1:], codes[1:])  # no relation; an ambiguous one (1 and 3 tie for the top)
+    assert not np.array_equal(codes[0], out[0])  # the input is not changed in place

@@ -162,6 +162,23 @@ def test_runs_are_deterministic():
         assert len(robust["scores"]) == a[-1]["splits"]["paraphrase"]["n"] and 0 <= robust["success"] <= 1
 
 
+def test_the_grounded_run_differs_from_ours_english_only_where_a_relation_names_a_target():
+    plain = run_language("masspoint-goal", "ours-english", 1, "quick", TINY)[-1]["splits"]
+    grounded = run_language("masspoint-goal", "ours-english-grounded", 1, "quick", TINY)[-1]["splits"]
+    task = english_task("masspoint-goal", 1)
+    from goalmap.language.relations import parse
+
+    relational = 0
+    for split, v in plain.items():
+        sentences = [s for s, _ in task.language.split(split)]
+        for s, a, b in zip(sentences, v["scores"], grounded[split]["scores"]):
+            if parse(s) is None:
+                assert a == b, s  # no relation: the same code, the same policy, the same score
+            relational += parse(s) is not None
+        assert grounded[split]["accuracy"] >= v["accuracy"], split  # relations are read right, or as before
+    assert relational >= 1  # the splits hold relational phrasings ("the target furthest to the left")
+
+
 def test_ours_onehot_is_experiment_1s_follower():
     """The same buffer, demonstrations and fits as E1's ours: the points at L1's budgets are E1's, bit for bit."""
     cfg = get_experiment("language").config("quick")
@@ -296,11 +313,14 @@ def test_a_session_of_sentences_loads_the_model_once(tmp_path, capsys, monkeypat
     loads = []
     real = sentences.load_encoder
     monkeypatch.setattr(sentences, "load_encoder", lambda *a, **k: loads.append(a) or real(*a, **k))
-    lines = ["go to the rightmost target", "", "purple monkey dishwasher", "make me a sandwich", "Please go to the red target"]
+    lines = ["go to the rightmost target", "", "purple monkey dishwasher", "make me a sandwich", "Please go to the red target",
+             "go to the one nearest the start"]
     monkeypatch.setattr("sys.stdin", io.StringIO("\n".join(lines) + "\n"))
     assert main(["follow", "masspoint-goal", "--load", str(out), "--say", "-"]) == 0
     text = capsys.readouterr().out
-    assert text.count("said: ") == 4 and text.count("the robot does not move") == 2, text
+    assert text.count("said: ") == 5 and text.count("the robot does not move") == 3, text
+    # targets 0 and 4 lie as far from the start: a relation that names no single target is refused, not guessed
+    assert "the one nearest the start, and no single target is that" in text
     assert "said: 'purple monkey dishwasher'" in text and text.count("buffer entry") == 2
     assert len(loads) == 1  # one task, one encoder, for the whole session
     # the relation is read against where the demonstrations end, not by the embedding (which reads it as 0)
@@ -395,11 +415,15 @@ def test_the_ceiling_check_judges_each_budget_against_the_buffer():
     assert "reacher-goal" not in rows  # no ceiling given for it
     low = ceiling_check(records, {"masspoint-goal": {5000: 1.0}})[0]
     assert low["holds"] is False and low["least"] == pytest.approx(0.85)
-    assert "85% of 100% (85%)" in ceiling_markdown([low])
+    assert "85% of 100% (85%)" in ceiling_markdown([low]) and "`ours-english`" in ceiling_markdown([low])
     numbers = page_numbers(records, ceilings={"masspoint-goal": {5000: 1.0}})
     assert numbers["l1-masspoint-goal-least-ratio"] == "85%" and numbers["l1-masspoint-goal-least-at"] == "5,000"
     assert numbers["l1-masspoint-goal-ceiling-holds"] == "no" and numbers["l1-ceiling-level"] == "90%"
     assert numbers["l1-reacher-goal-least-ratio"] == "n/a"
+    # the grounded reading judged alike, from its own runs (here built as ours-english's)
+    assert numbers["l1-masspoint-goal-grounded-least-ratio"] == "85%"
+    assert page_numbers([r for r in records if r["method"] != "ours-english-grounded"], ceilings={
+        "masspoint-goal": {5000: 1.0}})["l1-masspoint-goal-grounded-least-ratio"] == "n/a"
 
 
 def test_the_chapter_glues_every_number_it_cites():

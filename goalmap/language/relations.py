@@ -33,7 +33,8 @@ import re
 
 import numpy as np
 
-__all__ = ["MARGIN", "ORDINALS", "SIDES", "ground", "parse", "referent", "relational_split"]
+__all__ = ["MARGIN", "ORDINALS", "SIDES", "ambiguous", "describe_relation", "ground", "parse", "referent",
+           "relational_split"]
 
 #: How far ahead (arena units) a target must be of the next along an ordering for a relation to name it.
 MARGIN = 0.05
@@ -116,6 +117,28 @@ def ground(sentence: str, points, start=None) -> int | None:
     if relation is None or (relation[0] == "start" and start is None):
         return None
     return referent(relation, points, start)
+
+
+def describe_relation(relation: tuple) -> str:
+    """A relation (:func:`parse`'s) in words: ``"second from the left"``, ``"nearest the start"``."""
+    if relation[0] == "side":
+        _, side, rank = relation
+        words = ("first", "second", "third", "fourth", "fifth")
+        return f"furthest to the {side}" if rank == 1 else f"{words[rank - 1] if rank <= 5 else rank} from the {side}"
+    return "nearest the start" if relation[1] > 0 else "furthest from the start"
+
+
+def ambiguous(sentence: str, points, start=None) -> str | None:
+    """Why ``sentence`` names no single target although it states a relation (``"no single target is nearest
+    the start by more than 0.05"``), or ``None`` when it states none or names one: a sentence that does
+    should not be followed by its embedding's guess instead."""
+    relation = parse(sentence)
+    if relation is None or (relation[0] == "start" and start is None):
+        return None
+    if referent(relation, points, start) is not None:
+        return None
+    return (f"it names a target as the one {describe_relation(relation)}, and no single target is that by more "
+            f"than {MARGIN:g} (where the demonstrations end)")
 
 
 _FRAMES = ("Go to the {r} target", "Please reach the {r} one", "Head for the {r} target, please",

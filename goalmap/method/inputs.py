@@ -66,3 +66,15 @@ def check_warm_start(warm, cls, config, buffer) -> None:
                                and np.array_equal(warm.buffer.obs, buffer.obs[:n])):
         raise ValueError("warm_start must be fitted on a prefix of this buffer (a smaller budget of the same "
                          "exploration): anything else could leak data this fit has not seen")
+
+
+def demo_places(demo_tr, idx, n_instructions: int) -> dict:
+    """Where the demonstrations start and end: ``{"demo_start": [x, y], "demo_ends": [[x, y] or None, ...]}``,
+    the mean first observation of all of them and, per instruction, the mean last observation of its own
+    (``None`` for an instruction with none). What a relation such as "the rightmost target" is read against
+    (:func:`goalmap.language.relations.ground`): the follower's own data, not the arena's coordinates."""
+    obs, lengths = np.asarray(demo_tr.obs, dtype=np.float64), np.asarray(demo_tr.lengths)
+    last = obs[np.arange(len(obs)), lengths]
+    idx = np.asarray(idx)
+    ends = [last[idx == k].mean(axis=0).round(6).tolist() if np.any(idx == k) else None for k in range(n_instructions)]
+    return {"demo_start": obs[:, 0].mean(axis=0).round(6).tolist(), "demo_ends": ends}

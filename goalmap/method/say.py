@@ -29,7 +29,7 @@ import numpy as np
 from goalmap.core.io import write_bytes_atomic
 from goalmap.envs import split_task_name
 
-__all__ = ["LANGUAGE_FILE", "Said", "fit_english", "load_task", "save_language", "say"]
+__all__ = ["LANGUAGE_FILE", "Said", "describe", "fit_english", "load_task", "save_language", "say"]
 
 LANGUAGE_FILE = "language.json"
 FORMAT = "goalmap.language/1"
@@ -158,10 +158,12 @@ def say(follower, task, sentence: str, *, search: str | None = None, seed: int =
     ref = np.asarray(task.instructions, dtype=np.float64)
     read_as = int(np.argmin(((ref - code.astype(np.float64)) ** 2).sum(axis=1)))
     meant, how = language.meaning(sentence)
-    grounded = _grounded(follower, task, sentence)
+    grounded, unclear = _grounded(follower, task, sentence)
     refused = None
     if absent[0]:
         refused = f"it names {', '.join(absent[0])}, which this arena does not have"
+    elif unclear is not None:  # a relation that names no single target: not left to the embedding's guess
+        refused = unclear
     elif grounded is not None:  # a relation to the others, read against where the demonstrations end (ours)
         code, read_as = np.asarray(task.instructions[grounded:grounded + 1], dtype=np.float32), grounded
     elif confidence < least:
@@ -179,15 +181,17 @@ def say(follower, task, sentence: str, *, search: str | None = None, seed: int =
                 task.goals(trajectory)[0], read_as, meant, how, score, success, trajectory, grounded is not None)
 
 
-def _grounded(follower, task, sentence: str) -> int | None:
-    """The instruction ``sentence`` names by a relation to the others (goal tasks), read against the
-    follower's record of where its demonstrations end; ``None`` otherwise (:mod:`goalmap.language.relations`)."""
-    from goalmap.language.relations import ground
+def _grounded(follower, task, sentence: str) -> tuple[int | None, str | None]:
+    """``(instruction, None)`` for the instruction ``sentence`` names by a relation to the others (goal tasks),
+    read against the follower's record of where its demonstrations end; ``(None, why)`` for a relation that
+    names no single one; ``(None, None)`` otherwise (:mod:`goalmap.language.relations`)."""
+    from goalmap.language.relations import ambiguous, ground
 
     ends, start = follower.info.get("demo_ends"), follower.info.get("demo_start")
     if task.kind != "goal" or not ends or any(e is None for e in ends):
-        return None
-    return ground(sentence, np.asarray(ends, dtype=np.float64), start)
+        return None, None
+    ends = np.asarray(ends, dtype=np.float64)
+    return ground(sentence, ends, start), ambiguous(sentence, ends, start)
 
 
 def describe(task, said: Said) -> list[str]:

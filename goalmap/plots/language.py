@@ -22,9 +22,9 @@ __all__ = ["LABELS", "SPLIT_MARKERS", "draw_distance_map", "draw_embedding", "dr
 SPLIT_MARKERS = {"train": "o", "paraphrase": "^", "new-words": "s", "composition": "*"}
 #: Experiment L1's methods, as the chapter names them, and their colours (ours in blues, BC in greens).
 LABELS = {"ours-onehot": "ours, one-hot", "ours-english": "ours, English", "ours-english-raw": "ours, raw embeddings",
-          "bc-onehot": "BC, one-hot", "bc-english": "BC, English"}
+          "ours-english-grounded": "ours, English, relations grounded", "bc-onehot": "BC, one-hot", "bc-english": "BC, English"}
 COLORS = {"ours-onehot": "#9ecae1", "ours-english": "#1f77b4", "ours-english-raw": "#08306b",
-          "bc-onehot": "#a1d99b", "bc-english": "#2ca02c"}
+          "ours-english-grounded": "#6baed6", "bc-onehot": "#a1d99b", "bc-english": "#2ca02c"}
 
 
 def label(method: str) -> str:

@@ -25,6 +25,11 @@ demonstrated nor named together in training). For each task and seed:
   for composition are dropped;
 - ``ours-english-raw``: the same on the raw embeddings (no projection): the
   ablation of the projection;
+- ``ours-english-grounded``: ``ours-english``'s follower, with a sentence that
+  names a target by its relation to the others ("the target furthest to the
+  left") followed as that instruction's code
+  (:func:`goalmap.tasks.splits.grounded_reading`), as ``goalmap follow --say``
+  does; on trajectory tasks it is ``ours-english``;
 - ``bc-onehot`` and ``bc-english``: behaviour cloning of the same
   demonstrations (their actions), on one-hot codes and on the same sentence
   codes as ``ours-english``; a single point, at the demonstrations'
@@ -56,7 +61,7 @@ from goalmap.tasks.splits import evaluate_splits, nearest_instruction
 __all__ = ["ENCODER_CHOICES", "LANGUAGE", "METHODS", "QUICK_TASKS", "LanguageConfig", "english_task",
            "evaluate_splits", "pick_encoder", "reading_markdown", "reading_rates", "run_language"]
 
-METHODS = ("ours-onehot", "ours-english", "ours-english-raw", "bc-onehot", "bc-english")
+METHODS = ("ours-onehot", "ours-english", "ours-english-raw", "ours-english-grounded", "bc-onehot", "bc-english")
 #: The order splits are shown in.
 SPLIT_ORDER = ("instructions", "train", "paraphrase", "new-words", "composition")
 #: The quick profile's tasks (the full profile runs all four): both goal tasks, and one with composition.
@@ -146,15 +151,18 @@ def english_task(task_name: str, seed: int, encoder: str = "minilm", projection:
 ROBUST_SPLIT = "paraphrase"
 
 
-def _english_point(steps, task, follow, *, perturbed=None, **extra) -> dict:
+def _english_point(steps, task, follow, *, perturbed=None, read=None, **extra) -> dict:
     """A point of an English run; ``perturbed(codes, instruction_indices)``, if given, is the robust
-    evaluation of :data:`ROBUST_SPLIT`'s sentences (the run's last point)."""
-    splits = evaluate_splits(task, follow)
+    evaluation of :data:`ROBUST_SPLIT`'s sentences (the run's last point); ``read``: as
+    :func:`~goalmap.tasks.splits.evaluate_splits`'s."""
+    splits = evaluate_splits(task, follow, read=read)
     train = splits["train"]
     point = {"steps": int(steps), "score": train["score"], "success": train["success"], "scores": train["scores"],
              "splits": splits, **extra}
     if perturbed is not None:
         codes, idx = task.language.split_codes(ROBUST_SPLIT)
+        if read is not None:
+            codes = np.asarray(read([s for s, _ in task.language.split(ROBUST_SPLIT)], codes), dtype=codes.dtype)
         point["perturbed"] = {**perturbed(codes, idx), "split": ROBUST_SPLIT}
     return point
 
@@ -163,13 +171,22 @@ def _labelled(task, demos, cfg: LanguageConfig, seed: int):
     return task.language.label_demos(demos, per_demo=cfg.sentences_per_demo, seed=seed)
 
 
-def _ours_english(task, buffer, demos, cfg: LanguageConfig, seed: int, profile: str) -> list:
-    """``Dist_phi`` on sentence-labelled demonstrations at every budget of the grid (cached as E1's points)."""
+def _ours_english(task, buffer, demos, cfg: LanguageConfig, seed: int, profile: str, *,
+                  grounded: bool = False) -> list:
+    """``Dist_phi`` on sentence-labelled demonstrations at every budget of the grid (cached as E1's points);
+    ``grounded``: relations read by the grounding step (:func:`~goalmap.tasks.splits.grounded_reading`)."""
+    from goalmap.tasks.splits import grounded_reading
+
     from goalmap.core import fit_cache
     from goalmap.experiments.catalog.curves import PERTURBED, follower
     from goalmap.experiments.catalog.robustness import perturbed_params
 
     labelled = _labelled(task, demos, cfg, seed)
+    read = None
+    if grounded and task.kind == "goal":
+        from goalmap.method.inputs import demo_places, demo_trajectories
+
+        read = grounded_reading(task, demo_places(*demo_trajectories(task, labelled), task.n_instructions))
     config = follower(profile).config
     key = fit_cache.digest(labelled.obs, labelled.lengths, labelled.instruction_indices, labelled.codes)
     out = []
@@ -182,11 +199,11 @@ def _ours_english(task, buffer, demos, cfg: LanguageConfig, seed: int, profile: 
             robust = (lambda c, i: perturbed_params(task, f.policy_for(c, seed=seed), PERTURBED, seed,
                                                     instruction_indices=i)) if last else None
             return _english_point(b, task, lambda c, i: f.follow_codes(task, c, i, seed=seed)[0],
-                                  perturbed=robust, steps_spent=int(head.steps))
+                                  perturbed=robust, read=read, steps_spent=int(head.steps))
 
         out.append(fit_cache.point({"task": task.identity(), "follower": config.resolved(task), "seed": int(seed),
                                     "buffer": fit_cache.digest(head.params, head.obs, head.lengths),
-                                    "demos": key, "splits": "language",
+                                    "demos": key, "splits": "language", **({"reading": "grounded"} if read else {}),
                                     "perturbed": {**PERTURBED.to_dict(), "split": ROBUST_SPLIT} if last else None},
                                    fit_and_follow))
     return out
@@ -208,7 +225,7 @@ def run_language(task_name: str, method: str, seed: int, profile: str, cfg: Lang
         if method == "ours-onehot":
             return follower_curve(onehot, buffer, demos, cfg.grid, seed, profile)
         task = english_task(task_name, seed, cfg.encoder, "none" if method == "ours-english-raw" else "lda-posterior")
-        return _ours_english(task, buffer, demos, cfg, seed, profile)
+        return _ours_english(task, buffer, demos, cfg, seed, profile, grounded=method.endswith("grounded"))
     if method == "bc-onehot":
         model = bc.train(onehot, demos, seed=seed)
         return with_perturbed([curve_point(demos.steps, model.evaluate(onehot), onehot,
@@ -237,7 +254,8 @@ def language_settings(task_name: str, method: str, profile: str) -> dict:
         return out
     spec = EnglishInstructions(projection="none" if method.endswith("raw") else "lda-posterior")
     out["english"] = {"projection": spec.projection, "shrinkage": spec.shrinkage, "sizes": asdict(spec.sizes),
-                      "held_out": spec.held_out, "grammar": "goalmap.language.grammar"}
+                      "held_out": spec.held_out, "grammar": "goalmap.language.grammar",
+                      **({"reading": "grounded"} if method.endswith("grounded") else {})}
     return json.loads(json.dumps(out))
 
 

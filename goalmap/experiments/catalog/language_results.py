@@ -137,7 +137,7 @@ def ceiling_check(records: list, ceilings: dict, *, split: str = "paraphrase", m
     """Per task of ``records`` with ``ceilings`` (:func:`buffer_ceiling`): at every budget of L1, the mean success
     over seeds of ``method`` on ``split`` as a share of the buffer's ceiling there (its oracle's success rate).
 
-    Rows: ``task``, ``budgets``, ``success``, ``ceiling``, ``ratio`` (one each per budget; ``None`` where the
+    Rows: ``task``, ``method``, ``budgets``, ``success``, ``ceiling``, ``ratio`` (one each per budget; ``None`` where the
     ceiling is 0), ``least`` (the least ratio), ``holds`` (``least >= level``)."""
     rows = []
     for task in dict.fromkeys(r["task"] for r in records):
@@ -151,7 +151,7 @@ def ceiling_check(records: list, ceilings: dict, *, split: str = "paraphrase", m
         ratio = [None if c <= 0 else s / c for s, c in zip(success, ceiling)]
         known = [x for x in ratio if x is not None]
         least = min(known) if known else None
-        rows.append({"task": task, "budgets": budgets, "success": success, "ceiling": ceiling, "ratio": ratio,
+        rows.append({"task": task, "method": method, "budgets": budgets, "success": success, "ceiling": ceiling, "ratio": ratio,
                      "least": least, "holds": None if least is None else bool(least >= level)})
     return rows
 
@@ -169,8 +169,9 @@ def ceiling_markdown(rows: list[dict]) -> str:
         share = "n/a" if r["ratio"][i] is None else f"{r['ratio'][i]:.0%}"
         return f"{r['success'][i]:.0%} of {r['ceiling'][i]:.0%} ({share})"
 
-    return markdown_table(["task", *[f"{b:,} steps" for b in budgets]],
-                          [[f"`{r['task']}`", *[cell(r, b) for b in budgets]] for r in rows])
+    return markdown_table(["task", "method", *[f"{b:,} steps" for b in budgets]],
+                          [[f"`{r['task']}`", f"`{r.get('method', 'ours-english')}`", *[cell(r, b) for b in budgets]]
+                           for r in rows])
 
 
 def page_numbers(records: list, *, level: float = 0.8, ceilings: dict | None = None) -> dict:
@@ -182,7 +183,8 @@ def page_numbers(records: list, *, level: float = 0.8, ceilings: dict | None = N
     ``-oracle-at-worst`` (with ``ceilings``: :func:`buffer_ceiling`), ``-holds``: :func:`paraphrase_check`;
     ``l1-level``, ``l1-seeds``, ``l1-budget`` (the last GEP budget); with ``ceilings``, ``l1-ceiling-level`` and
     per task ``l1-<task>-least-ratio`` (:func:`ceiling_check`'s least share of the ceiling), ``-least-at`` (its
-    budget), ``-ceiling-holds``.
+    budget), ``-ceiling-holds``, and the same of ``ours-english-grounded`` as ``l1-<task>-grounded-least-ratio``,
+    ``-grounded-least-at``, ``-grounded-ceiling-holds``.
     """
     from goalmap.envs import split_task_name, task_names
 
@@ -210,14 +212,15 @@ def page_numbers(records: list, *, level: float = 0.8, ceilings: dict | None = N
         out[f"l1-{task}-oracle-at-worst"] = "n/a" if c is None or c["oracle_at_worst"] is None else \
             f"{c['oracle_at_worst']:.0%}"
         out[f"l1-{task}-holds"] = "n/a" if c is None or c["holds"] is None else ("yes" if c["holds"] else "no")
-    ratios = {c["task"]: c for c in ceiling_check(records, ceilings or {})}
     out["l1-ceiling-level"] = f"{CEILING_LEVEL:.0%}"
-    for task in task_names():
-        c = ratios.get(task)
-        at = None if c is None or c["least"] is None else c["budgets"][c["ratio"].index(c["least"])]
-        out[f"l1-{task}-least-ratio"] = "n/a" if at is None else f"{c['least']:.0%}"
-        out[f"l1-{task}-least-at"] = "n/a" if at is None else f"{at:,}"
-        out[f"l1-{task}-ceiling-holds"] = "n/a" if at is None else ("yes" if c["holds"] else "no")
+    for method, infix in (("ours-english", ""), ("ours-english-grounded", "-grounded")):
+        ratios = {c["task"]: c for c in ceiling_check(records, ceilings or {}, method=method)}
+        for task in task_names():
+            c = ratios.get(task)
+            at = None if c is None or c["least"] is None else c["budgets"][c["ratio"].index(c["least"])]
+            out[f"l1-{task}{infix}-least-ratio"] = "n/a" if at is None else f"{c['least']:.0%}"
+            out[f"l1-{task}{infix}-least-at"] = "n/a" if at is None else f"{at:,}"
+            out[f"l1-{task}{infix}-ceiling-holds"] = "n/a" if at is None else ("yes" if c["holds"] else "no")
     trajs = [t for t in task_names()
              if split_task_name(t)[1] == "traj" and out[f"l1-{t}-ours-english-composition"] != "n/a"]
     out["l1-composition"] = (
