@@ -323,3 +323,25 @@ def test_the_committed_results_are_written_only_from_a_clean_commit(tmp_path, mo
         run_sweep([run], fn, results_dir=tmp_path / "b", jobs=1, progress=False)
     (path,) = run_sweep([run], fn, results_dir=tmp_path / "b", jobs=1, progress=False, allow_dirty=True)
     assert json.loads(path.read_text())["provenance"]["git_commit"] == "e2a2159+changes"
+
+
+def test_every_planned_run_records_the_variant_settings_it_runs_with():
+    """A run of a variant of the method records the fields the variant sets (E4's sigma among them), so that
+    its recorded settings rebuild it, and two variants that run differently never share settings."""
+    from goalmap.experiments import plan_runs
+    from goalmap.experiments.registry import experiment_names
+    from goalmap.method.variants import VARIANTS
+
+    seen = 0
+    for name in experiment_names():
+        for run in plan_runs(name, "full", seeds=[0]):
+            variant = VARIANTS.get(run.method)
+            if variant is None or "exploration" not in run.settings:
+                continue
+            for field, value in variant.exploration.items():
+                assert run.settings["exploration"][field] == value, (name, run.method, field)
+            seen += 1
+    assert seen > 0
+    noise = {r.method: r.settings["exploration"]["noise"] for r in plan_runs("noise-ablation", "full", seeds=[0],
+                                                                            tasks=["masspoint-goal"])}
+    assert noise == {"ours-sigma0.01": 0.01, "ours-sigma0.1": 0.1, "ours-sigma0.5": 0.5}

@@ -67,7 +67,8 @@ def method_settings(task_name: str, method: str, profile: str) -> dict:
 
     The task (layout, physics, instructions, success threshold, demonstrator)
     and the method's own: for ours, the follower (its encoder's complete
-    settings included) and the Goal Exploration Process; for PPO and BC
+    settings included) and the Goal Exploration Process, with the fields a
+    variant of the method sets (:mod:`goalmap.method.variants`: E4's noise); for PPO and BC
     their hyperparameters. Recorded in every result and hashed into its run
     id, so a changed default makes new runs.
     """
@@ -75,13 +76,15 @@ def method_settings(task_name: str, method: str, profile: str) -> dict:
     from goalmap.baselines.bc import BCConfig
     from goalmap.method.exploration import GEPConfig
 
+    from goalmap.method.variants import VARIANTS
+
     task = make_task(task_name)
     out = {"task": task.identity(),
            "demonstrator": task.demonstrator_identity}
     if method.startswith("ours"):
-
-        out["follower"] = follower_config(profile).resolved(task)
-        out["exploration"] = GEPConfig.for_task(task).to_dict()
+        variant = VARIANTS.get(method)  # a variant's own fields (E4's sigma), recorded as it runs them
+        out["follower"] = follower_config(profile, **(dict(variant.follower) if variant else {})).resolved(task)
+        out["exploration"] = GEPConfig.for_task(task, **(dict(variant.exploration) if variant else {})).to_dict()
     elif method == "ppo":
         out["ppo"] = ppo_settings(task, profile).to_dict()
     elif method == "bc":
