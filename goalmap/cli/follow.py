@@ -12,7 +12,7 @@ import numpy as np
 
 from goalmap.cli.args import check_output_dir, check_output_file, points_arg, positive_int, seed_arg
 from goalmap.core.tables import text_table
-from goalmap.envs import split_task_name, task_names
+from goalmap.envs import optional_task_names, split_task_name, task_names
 
 
 def add_follow_parser(sub) -> None:
@@ -27,7 +27,8 @@ def add_follow_parser(sub) -> None:
                               "         goalmap follow masspoint-goal --load runs/english --say \"go to the top left "
                               "target\"",
                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("task", choices=task_names(), metavar="TASK", help=f"one of {', '.join(task_names())}")
+    names = (*task_names(), *(t for t in optional_task_names() if t not in task_names()))  # PointMaze's: on demand
+    p.add_argument("task", choices=names, metavar="TASK", help=f"one of {', '.join(names)}")
     p.add_argument("--budget-steps", type=positive_int, default=None,
                    help="environment steps of the exploration (GEP); required unless --load")
     p.add_argument("--demos", type=positive_int, default=None,

@@ -19,9 +19,14 @@ what differs from one benchmark to another:
   ``env.observed``, the last observation).
 
 Optional: ``sample_goals(rng, n)`` (GEP's goals where the agent can be),
+``free(positions)`` (where the agent can be: a layout elsewhere is refused),
 ``draw(ax, cfg)`` (walls), ``alt_action(a)`` (experiment E3's new action
-space; without it the arena has none), ``budgets``, ``budget_scale``.
-Register the record with :func:`~goalmap.envs.register_environment`.
+space; without it the arena has none), ``budgets``, ``budget_scale``,
+``strict_threshold`` (reported beside the success threshold),
+``demonstrator_draws`` (a demonstrator that varies by draws of its own) and
+``title`` (of the Gymnasium ids). Register the record with
+:func:`~goalmap.envs.register_environment`; :mod:`goalmap.envs.pointmaze` is
+one made so.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ import numpy as np
 from gymnasium import spaces
 
 from goalmap.envs.base import Budgets, DemoConfig, Environment, check_action
+from goalmap.envs.layouts import validate_layout
 
 __all__ = ["AdaptedConfig", "from_gymnasium"]
 
@@ -65,10 +71,13 @@ def from_gymnasium(name: str, make: Callable, *, targets, max_steps: int, succes
                    draw: Callable | None = None, alt_action: Callable | None = None,
                    demo_config: DemoConfig | dict | None = None, budgets: dict | None = None,
                    budget_scale: int = 1, obs_scale: float = 1.0, r_touch: float = 0.05, reset_seed: int = 0,
-                   description: str = "", demonstrator_settings: dict | None = None) -> Environment:
+                   description: str = "", demonstrator_settings: dict | None = None, free: Callable | None = None,
+                   strict_threshold: float | None = None, demonstrator_draws: bool = False,
+                   title: str | None = None) -> Environment:
     """The record of an arena made from the Gymnasium environments ``make()`` builds (see the module docstring).
 
-    Its Gymnasium ids are ``goalmap/<Name>Goal-v0`` (and ``...Traj-v0`` when ``waypoints`` are given).
+    Its Gymnasium ids are ``goalmap/<Title>Goal-v0`` (and ``...Traj-v0`` when ``waypoints`` are given); ``title``
+    defaults to ``name`` in CamelCase (``point_maze`` -> ``PointMaze``).
     """
     observe = observe or (lambda o: np.asarray(o, dtype=np.float64).ravel())
     position = position or _first_two
@@ -87,8 +96,8 @@ def from_gymnasium(name: str, make: Callable, *, targets, max_steps: int, succes
                                  f"got {action_space!r}")
             self.inner = make()
             self.cfg = AdaptedConfig(int(max_steps), action_space, float(start_noise), float(r_touch), reset_seed)
-            self.targets = np.asarray(default_targets if targets is None else targets, dtype=np.float64)
-            way = default_waypoints if waypoints is None else waypoints
+            self.targets = default_targets if targets is None else _check_points(targets, "targets")
+            way = default_waypoints if waypoints is None else _check_points(waypoints, "waypoints")
             self.waypoints = np.asarray(way, dtype=np.float64).reshape(-1, 2)
             box = self.inner.action_space
             self._low, self._high = box.low.astype(np.float64), box.high.astype(np.float64)
@@ -118,7 +127,19 @@ def from_gymnasium(name: str, make: Callable, *, targets, max_steps: int, succes
     class AdaptedTrajEnv(AdaptedEnv):
         has_waypoints = True
 
-    default_targets = targets
+    def _check_points(points, what):
+        arr = validate_layout(points, name=what, low=float(low.min()), high=float(high.max()), start=(np.inf,) * 2,
+                              min_start_distance=0.0)
+        outside = (arr < low).any(axis=1) | (arr > high).any(axis=1)
+        if free is not None:
+            outside |= ~np.asarray(free(arr), dtype=bool)
+        if outside.any():
+            raise ValueError(f"{what} {arr[outside].tolist()} lie where the agent of {name!r} cannot be")
+        return arr
+
+    default_targets = _check_points(targets, "targets")
+    if waypoints is not None:
+        default_waypoints = _check_points(waypoints, "waypoints")
     pool: dict = {}  # one environment per process for the batched rollout
 
     def rollout(cfg, targets, policy, params, rng):
@@ -144,7 +165,7 @@ def from_gymnasium(name: str, make: Callable, *, targets, max_steps: int, succes
     start = tuple(float(x) for x in position(probe.observed))
     probe.close()
     kinds = {"goal": AdaptedEnv, **({} if waypoints is None else {"traj": AdaptedTrajEnv})}
-    title = "".join(part.capitalize() for part in name.split("_"))
+    title = title or "".join(part.capitalize() for part in name.split("_"))
     half = float(np.max(np.abs(np.concatenate([low, high]))))
     return Environment(
         name=name, env_ids={k: f"goalmap/{title}{k.capitalize()}-v0" for k in kinds}, entry_points=kinds,
@@ -156,4 +177,6 @@ def from_gymnasium(name: str, make: Callable, *, targets, max_steps: int, succes
                                        ppo_steps=20 * max_steps) for p in ("quick", "full")},
         demonstrator_settings=dict(demonstrator_settings or {}), description=description,
         position=position, bounds=(low, high), sample_goals=sample_goals, budget_scale=budget_scale,
+        strict_threshold=None if strict_threshold is None else float(strict_threshold),
+        demonstrator_draws=bool(demonstrator_draws),
     )

@@ -138,6 +138,12 @@ class Environment:
     budget_scale: int = 1
     """Experiments' step budgets are multiplied by it on this arena (an arena of long episodes needs more
     steps for as many trajectories): fields of an experiment's config marked ``metadata={"steps": True}``."""
+    strict_threshold: float | None = None
+    """A stricter threshold than :attr:`success_threshold`, reported beside it where a benchmark's own radius is
+    wide (``None``: none)."""
+    demonstrator_draws: bool = False
+    """Whether :attr:`demonstrator` varies from one demonstration to the next by draws of its own: it then takes
+    the demonstrations' random generator as a fifth argument (:attr:`goalmap.envs.demonstrators.Demonstrator.draws`)."""
 
     def position_of(self, obs) -> np.ndarray:
         """The positions of observations ``obs`` (:attr:`position`)."""
@@ -155,6 +161,26 @@ class Environment:
 
 
 _REGISTRY: dict[str, Environment] = {}
+
+#: Arenas that come with goalmap but are registered only once asked for by name (``make_task("pointmaze-goal")``):
+#: their modules need an optional extra, and the book's experiments run over the registered arenas only.
+#: Name -> the module whose ``register()`` registers it.
+OPTIONAL_ENVIRONMENTS = {"pointmaze": "goalmap.envs.pointmaze", "pointmaze_medium": "goalmap.envs.pointmaze"}
+
+
+def load_optional(name: str) -> None:
+    """Register the optional arena ``name`` (an arena's or a task's name; :data:`OPTIONAL_ENVIRONMENTS`) unless it
+    is registered already; any other name is left alone. Its module raises ``ImportError`` naming its extra."""
+    arena = name if name in OPTIONAL_ENVIRONMENTS else str(name).rpartition("-")[0]
+    if arena in OPTIONAL_ENVIRONMENTS and arena not in _REGISTRY:
+        import importlib
+
+        importlib.import_module(OPTIONAL_ENVIRONMENTS[arena]).register()
+
+
+def optional_task_names() -> tuple:
+    """The task names of the optional arenas (:data:`OPTIONAL_ENVIRONMENTS`), registered or not."""
+    return tuple(f"{name}-{kind}" for name in OPTIONAL_ENVIRONMENTS for kind in KINDS)
 
 
 def register_environment(env: Environment, *, replace: bool = False) -> Environment:
@@ -194,7 +220,10 @@ def unregister_environment(name: str) -> Environment:
 
 
 def get_environment(name: str) -> Environment:
-    """The registered environment ``name`` (an arena name such as ``masspoint``)."""
+    """The registered environment ``name`` (an arena name such as ``masspoint``; an optional arena is registered
+    on first use, :func:`load_optional`)."""
+    if isinstance(name, str):
+        load_optional(name)
     if name not in _REGISTRY:
         raise ValueError(f"environment must be one of {tuple(_REGISTRY)}, got {name!r}")
     return _REGISTRY[name]

@@ -70,7 +70,8 @@ class Demonstrator:
     def of(cls, environment: Environment) -> "Demonstrator":
         """The arena's own demonstrator, from its record."""
         return cls(name=environment.name, arena=environment.name, steer=environment.demonstrator,
-                   config=environment.demo_config, settings=dict(environment.demonstrator_settings))
+                   config=environment.demo_config, settings=dict(environment.demonstrator_settings),
+                   draws=environment.demonstrator_draws)
 
     def config_for(self, kind: str) -> DemoConfig:
         """Its imperfection on tasks of ``kind``."""

@@ -47,6 +47,7 @@ import numpy as np
 
 from goalmap.core.checks import check_seed
 from goalmap.core.io import write_json_atomic
+from goalmap.envs import load_optional
 from goalmap.experiments.registry import config_dict, config_from_dict, get_experiment
 from goalmap.experiments.results import (
     RESULT_KEYS,
@@ -325,6 +326,7 @@ def plan_runs(name: str, profile: str, *, tasks=None, methods=None, seeds=None) 
         seeds = (exp.seeds or {}).get(profile, get_profile(profile).seeds)
     seeds = tuple(check_seed(s, "seed") for s in _unique(seeds, "seed"))  # in [0, 2**32), named if not
     for t in tasks:
+        load_optional(t)  # an arena goalmap registers once asked for by name (goalmap.envs.OPTIONAL_ENVIRONMENTS)
         if t not in exp.task_names():
             raise ValueError(f"task must be one of {exp.task_names()}, got {t!r}")
     for m in methods:

@@ -22,7 +22,7 @@ from goalmap.core.checks import check_int
 from goalmap.core.policies import MLPPolicy
 from goalmap.core.timing import phase
 from goalmap.core.trajectories import Demos, Trajectories
-from goalmap.envs import DemoConfig, get_environment, split_task_name, task_names
+from goalmap.envs import DemoConfig, get_environment, load_optional, split_task_name, task_names
 from goalmap.envs.demonstrators import demonstrate, get_demonstrator
 from goalmap.tasks.kinds import kind_spec, onehot_codes, random_binary_codes
 from goalmap.tasks.rollouts import reference_rollout
@@ -46,6 +46,8 @@ class Task:
 
     def __init__(self, name, *, targets=None, waypoints=None, action_space="default",
                  instruction_set="onehot", seed=None, start_noise: float = 0.0, demonstrator: str | None = None):
+        if isinstance(name, str):
+            load_optional(name)  # an arena goalmap registers once asked for (goalmap.envs.OPTIONAL_ENVIRONMENTS)
         if not isinstance(name, str) or name not in task_names():
             raise ValueError(f"name must be one of {task_names()}, got {name!r}")
         self.name = name
@@ -76,6 +78,8 @@ class Task:
         """Size of what a controller observes (the arena's observation; the position, or more)."""
         self.act_dim = probe.action_space.shape[0]
         self.success_threshold = self.environment.success_threshold
+        self.strict_threshold = self.environment.strict_threshold
+        """A stricter threshold reported beside :attr:`success_threshold` (``None``: the arena has none)."""
         spec = kind_spec(self.kind)
         self.goal_dim = spec.goal_dim
         if self.environment.bounds is None:  # the square of the observation space
@@ -294,9 +298,9 @@ class Task:
             return metrics.goal_score(trajectories.obs, trajectories.lengths, tgt)
         return metrics.traj_score(trajectories.obs, trajectories.lengths, way, tgt)
 
-    def success(self, scores) -> np.ndarray:
-        """Whether each score is within the success threshold."""
-        return np.asarray(scores) <= self.success_threshold
+    def success(self, scores, threshold: float | None = None) -> np.ndarray:
+        """Whether each score is within ``threshold`` (default the success threshold; :attr:`strict_threshold`, say)."""
+        return np.asarray(scores) <= (self.success_threshold if threshold is None else threshold)
 
     # -- demonstrations ---------------------------------------------------------------
     @phase("demonstrations")

@@ -1,5 +1,6 @@
-"""Gymnasium-Robotics' PointMaze_UMaze-v3 as a goalmap arena, through the public adapter only (importing this
-module registers it: a sweep's workers, spawned ones too, import it by name)."""
+"""Gymnasium-Robotics' PointMaze_UMaze-v3 as a goalmap arena made from outside the library, through the public
+adapter only (importing this module registers it as ``umaze``: a sweep's workers, spawned ones too, import it by
+name). goalmap's own arena on the same maze is ``pointmaze`` (goalmap.envs.pointmaze)."""
 
 from collections import deque
 
@@ -55,8 +56,8 @@ def free_positions(rng, n):
     return cells + rng.uniform(-0.35, 0.35, size=(n, 2))
 
 
-POINTMAZE = from_gymnasium(
-    "pointmaze", lambda: gym.make("PointMaze_UMaze-v3", continuing_task=True, reset_target=False,
+UMAZE = from_gymnasium(
+    "umaze", lambda: gym.make("PointMaze_UMaze-v3", continuing_task=True, reset_target=False,
                                   max_episode_steps=1_000),
     observe=lambda o: np.asarray(o["observation"], dtype=np.float64),  # position and velocity: the controller's
     targets=[centre(c) for c in ((1, 1), (1, 3), (3, 3))], waypoints=[centre((1, 2)), centre((3, 2))],
@@ -64,4 +65,4 @@ POINTMAZE = from_gymnasium(
     demo_config=DemoConfig(action_noise=0.1, waypoint_jitter=0.05, switch_radius=0.3), sample_goals=free_positions,
     obs_scale=0.5, budget_scale=2, description="Gymnasium-Robotics' PointMaze, U maze (a force-driven ball)",
 )
-goalmap.register_environment(POINTMAZE, replace=True)
+goalmap.register_environment(UMAZE, replace=True)

@@ -1,4 +1,5 @@
-"""An arena no one here wrote: Gymnasium-Robotics' PointMaze through the public adapter (tests/pointmaze_arena.py).
+"""An arena made from outside the library: Gymnasium-Robotics' PointMaze through the public adapter
+(tests/umaze_arena.py; goalmap's own PointMaze arenas are tested in tests/test_pointmaze.py).
 
 The controllers see the ball's velocity as well as its position; trajectories, goals and the metric are
 positions; GEP draws its goals where the ball can be; the experiments' budgets are sized to its long
@@ -21,26 +22,26 @@ from goalmap.method.pipeline import follow_task  # noqa: E402
 
 
 @pytest.fixture(scope="module")
-def pointmaze_arena():
+def umaze_arena():
     """The arena's module, imported (which registers the arena) for these tests only: other tests that run over
     every registered task in this process must not meet it."""
     import importlib
     import sys
 
-    module = (importlib.reload(sys.modules["pointmaze_arena"]) if "pointmaze_arena" in sys.modules
-              else importlib.import_module("pointmaze_arena"))
+    module = (importlib.reload(sys.modules["umaze_arena"]) if "umaze_arena" in sys.modules
+              else importlib.import_module("umaze_arena"))
     yield module
-    unregister_environment("pointmaze")
+    unregister_environment("umaze")
 
 
-def test_the_arena_is_one_small_file_of_the_public_api(pointmaze_arena):
-    source = Path(pointmaze_arena.__file__).read_text()
+def test_the_arena_is_one_small_file_of_the_public_api(umaze_arena):
+    source = Path(umaze_arena.__file__).read_text()
     assert len(source.splitlines()) <= 80
     assert "from goalmap.envs.adapter import from_gymnasium" in source and "goalmap._" not in source
 
 
-def test_controllers_see_the_velocity_and_trajectories_are_positions(pointmaze_arena):
-    task = goalmap.make_task("pointmaze-goal")
+def test_controllers_see_the_velocity_and_trajectories_are_positions(umaze_arena):
+    task = goalmap.make_task("umaze-goal")
     assert (task.controller_dim, task.obs_dim, task.policy.obs_dim) == (4, 2, 4)
     params = task.policy.sample(3, np.random.default_rng(0))
     batched, reference = task.rollout(params), task.rollout_env(params)
@@ -49,16 +50,16 @@ def test_controllers_see_the_velocity_and_trajectories_are_positions(pointmaze_a
     assert not np.allclose(batched.obs[:, 1], batched.obs[:, -1])  # the ball moves
 
 
-def test_goals_are_drawn_where_the_ball_can_be(pointmaze_arena):
-    task = goalmap.make_task("pointmaze-traj")
+def test_goals_are_drawn_where_the_ball_can_be(umaze_arena):
+    task = goalmap.make_task("umaze-traj")
     goals = task.sample_goals(np.random.default_rng(0), 500)
     assert goals.shape == (500, 4)
-    cells = {pointmaze_arena.cell_of(g) for g in goals.reshape(-1, 2)}
-    assert cells <= set(pointmaze_arena.FREE) and len(cells) == len(pointmaze_arena.FREE)  # never inside a wall
+    cells = {umaze_arena.cell_of(g) for g in goals.reshape(-1, 2)}
+    assert cells <= set(umaze_arena.FREE) and len(cells) == len(umaze_arena.FREE)  # never inside a wall
 
 
-def test_the_method_explores_fits_and_follows_in_the_maze(pointmaze_arena):
-    task = goalmap.make_task("pointmaze-goal")
+def test_the_method_explores_fits_and_follows_in_the_maze(umaze_arena):
+    task = goalmap.make_task("umaze-goal")
     demos = task.demonstrate(3, seed=0)
     assert task.success(task.score(demos, demos.instruction_indices)).all()  # the corridor demonstrator
     run = follow_task(task, 6_000, 3, seed=0)
@@ -68,8 +69,8 @@ def test_the_method_explores_fits_and_follows_in_the_maze(pointmaze_arena):
 
 
 @pytest.mark.slow
-def test_a_quick_sweep_runs_on_spawned_workers(pointmaze_arena, tmp_path):
-    runs = plan_runs("data-efficiency", "quick", tasks=["pointmaze-goal"], methods=["ours", "bc"], seeds=[0])
+def test_a_quick_sweep_runs_on_spawned_workers(umaze_arena, tmp_path):
+    runs = plan_runs("data-efficiency", "quick", tasks=["umaze-goal"], methods=["ours", "bc"], seeds=[0])
     assert all(r.config["grid"] == [1_000, 2_000, 4_000] for r in runs)  # the quick grid, sized to 150-step episodes
     paths = run_sweep(runs, execute, results_dir=tmp_path, jobs=2, start_method="spawn", progress=False)
     records = [load_results_file(p) for p in paths]
