@@ -23,4 +23,5 @@ parts:
   - caption: Back matter
     chapters:
       - file: book/cluster
+      - file: book/your_environment
       - file: book/bibliography
