@@ -247,6 +247,7 @@ def page_numbers(summary_: dict) -> dict:
     for v in vs:
         for part in sorted({c["part"] for c in v["checks"]}):
             mine = [c for c in v["checks"] if c["part"] == part]
+            out[f"claim{v['claim']}-{part.replace(' ', '-').lower()}-total"] = str(len(mine))
             for outcome in ("passes", "fails", "inconclusive"):
                 out[f"claim{v['claim']}-{part.replace(' ', '-').lower()}-{outcome}"] = \
                     str(sum(c["outcome"] == outcome for c in mine))
