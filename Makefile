@@ -49,10 +49,20 @@ book: $(STAMP)
 	@echo "HTML in _build/html/index.html"
 
 # JupyterLab with jupytext: every chapter (notebooks/*.md) opens as a notebook ("Open With > Notebook"),
-# and saving writes back to the text file, which stays the source.
-lab: $(STAMP)
+# paired with its .ipynb (notebooks/jupytext.toml): saving writes the text back to the .md, which stays the
+# source, and the outputs to the .ipynb. The [lab] extra is installed once (its own stamp); as root (a
+# container) Jupyter needs --allow-root. LAB_ARGS adds options (e.g. --no-browser --port=8899), LAB_DIR
+# another folder to serve.
+LAB_STAMP := $(VENV)/.lab-$(shell cat pyproject.toml constraints.txt | cksum | cut -d' ' -f1)
+LAB_DIR ?= notebooks
+LAB_ARGS ?=
+lab: $(LAB_STAMP)
+	$(BIN)/jupyter-lab $(if $(filter 0,$(shell id -u)),--allow-root) $(LAB_ARGS) $(LAB_DIR)
+
+$(LAB_STAMP): $(STAMP)
 	$(BIN)/python -m pip install --quiet -c constraints.txt -e '.[lab]'
-	$(BIN)/jupyter lab notebooks/
+	rm -f $(VENV)/.lab-*
+	touch $@
 
 # Debian's Chromium for the browser check of the book (Playwright drives it; its own browser download
 # is not used). Installed once, when missing.
