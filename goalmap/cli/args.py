@@ -34,12 +34,13 @@ def seed_arg(text: str) -> int:
 FIGURE_SUFFIXES = (".png", ".svg", ".pdf", ".jpg", ".jpeg")
 
 
-def check_output_dir(path: Path | None, flag: str, *, follower: bool = False) -> None:
+def check_output_dir(path: Path | None, flag: str, *, follower: bool = False, overwrite: bool = False) -> None:
     """Refuse, before any compute, an output folder that cannot be written.
 
     ``path`` must be a folder or not exist yet, with a writable folder above
     it; with ``follower``, a folder holding other files than a saved follower
-    is refused too (a save replaces the folder whole).
+    is refused too (a save replaces the folder whole), and so is one holding a
+    saved follower unless ``overwrite`` (``--overwrite``).
     """
     if path is None:
         return
@@ -47,6 +48,9 @@ def check_output_dir(path: Path | None, flag: str, *, follower: bool = False) ->
         raise ValueError(f"{flag} {str(path)!r} is a file, not a folder")
     if follower and path.is_dir() and any(path.iterdir()) and not (path / "follower.json").is_file():
         raise ValueError(f"{flag} {str(path)!r} holds files that are not a saved follower: give a new or empty folder")
+    if follower and not overwrite and (path / "follower.json").is_file():
+        raise ValueError(f"{flag} {str(path)!r} holds a saved follower already: give --overwrite to replace it, "
+                         f"or a new folder")
     probe = path if path.exists() else next((p for p in path.parents if p.exists()), Path("."))
     if not os.access(probe, os.W_OK | os.X_OK):
         raise ValueError(f"{flag} {str(path)!r}: cannot write in {str(probe)!r}")

@@ -114,12 +114,18 @@ def cost_table(costs: list[RunCost], jobs: int) -> str:
     pending = [c for c in costs if not c.finished]
     known = [c.seconds for c in pending if c.seconds is not None]
     unknown = len(pending) - len(known)
-    lines = [table, "",
-             f"{len(costs)} runs, {len(costs) - len(pending)} finished, {len(pending)} to do: "
-             f"{format_seconds(sum(known))} of compute, about {format_seconds(schedule(known, jobs))} "
-             f"of wall clock with --jobs {jobs}"
-             + (f" (and {unknown} runs never measured)" if unknown else "")]
-    return "\n".join(lines)
+    head = f"{len(costs)} runs, {len(costs) - len(pending)} finished, {len(pending)} to do"
+    if pending and not known:  # no estimate at all: not "0 s"
+        total = (f"{head}: no estimate of their cost, since none of these runs is among the results on record "
+                 f"(the estimates are the median wall times of the same runs there)")
+    elif unknown:
+        total = (f"{head}: at least {format_seconds(sum(known))} of compute, about "
+                 f"{format_seconds(schedule(known, jobs))} of wall clock with --jobs {jobs}, for the "
+                 f"{len(known)} measured on record (and {unknown} runs never measured)")
+    else:
+        total = (f"{head}: {format_seconds(sum(known))} of compute, about {format_seconds(schedule(known, jobs))} "
+                 f"of wall clock with --jobs {jobs}")
+    return "\n".join([table, "", total])
 
 
 def compute_spent(records: dict) -> list[dict]:

@@ -16,6 +16,7 @@ trajectory ended).
 from __future__ import annotations
 
 import copy
+import sys
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -25,6 +26,7 @@ from tqdm import tqdm  # text bars: tqdm.auto warns in notebooks without ipywidg
 
 from goalmap.core.boxes import as_bounds, from_unit, to_unit
 from goalmap.core.checks import check_positive_int
+from goalmap.core.progress import early_stop_note
 from goalmap.core.threads import torch_threads
 from goalmap.core.timing import phase
 from goalmap.core.trajectories import Trajectories
@@ -235,7 +237,7 @@ class TrajectoryEncoder:
         best, best_state, since = np.inf, copy.deepcopy(model.state_dict()), 0
         curve = {"train": [], "holdout": []}
         bar = tqdm(range(config.epochs), desc="f_traj autoencoder", disable=not progress, leave=False)
-        for _ in bar:
+        for epoch in bar:
             model.train()
             perm = torch.randperm(len(x_tr), generator=gen)
             total = 0.0
@@ -257,6 +259,9 @@ class TrajectoryEncoder:
             else:
                 since += 1
                 if since >= config.patience:
+                    if progress:  # a bar that stops short, said as such
+                        bar.write(early_stop_note("f_traj autoencoder", epoch + 1, config.epochs, config.patience,
+                                                  int(np.argmin(curve["holdout"])) + 1), file=sys.stderr)
                     break
         model.load_state_dict(best_state)
         self.model = model.eval()

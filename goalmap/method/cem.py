@@ -111,7 +111,8 @@ def _bounds(bounds, goal_dim=None):
 
 
 def cem(objective: Callable[[np.ndarray], np.ndarray], n_problems: int, bounds, *,
-        config: CEMConfig | None = None, seed=0, init_mu=None, record: bool = False) -> CEMResult:
+        config: CEMConfig | None = None, seed=0, init_mu=None, record: bool = False,
+        progress: bool = False) -> CEMResult:
     """Minimise ``n_problems`` objectives at once with the cross-entropy method (Algorithm 2).
 
     ``objective(X)`` takes goals ``X`` of shape ``(n_problems, N, goal_dim)``
@@ -121,7 +122,9 @@ def cem(objective: Callable[[np.ndarray], np.ndarray], n_problems: int, bounds, 
     the centre of the bounds). ``seed`` seeds the only random draws: one int
     (or ``SeedSequence``) for all the problems, or a sequence of
     ``n_problems`` of them, one stream per problem, so that each problem's
-    answer does not depend on the others solved with it.
+    answer does not depend on the others solved with it. ``progress`` shows
+    a bar over the iterations, which says why it stopped when that is before
+    ``maxits`` (every goal converged, or the time budget).
     """
     config = config or CEMConfig()
     low, high = _bounds(bounds)
@@ -159,44 +162,55 @@ def cem(objective: Callable[[np.ndarray], np.ndarray], n_problems: int, bounds, 
     its = np.zeros(m, dtype=np.int64)
     if m == 0:
         return CEMResult(np.zeros((0, d)), np.zeros(0), mu, sigma, 0, "converged", history, its)
-    # Algorithm 2, line 7: until converged, maxits or T_S
-    while t < config.maxits:
-        # line 8: N samples per problem from N(mu, sigma^2), clipped to the goal bounds
-        X = mu[:, None, :] + sigma[:, None, :] * normal((m, N, d))
-        np.clip(X, low, high, out=X)
-        # line 10: R = Dist_phi(c, X)
-        R = np.asarray(objective(X), dtype=np.float64)
-        if R.shape != (m, N):
-            raise ValueError(f"objective must return shape ({m}, {N}), got {R.shape}")
-        R = np.where(np.isfinite(R), R, np.inf)
-        # line 11: sort X by R; the first Ne are the elites
-        order = np.argsort(R, axis=1)[:, :Ne]
-        elites = X[rows, order]
-        # line 9: z = argmin_x Dist_phi(c, x) (ours: best over all iterations)
-        f0 = R[rows[:, 0], order[:, 0]]
-        better = active & (f0 < best_f)
-        best_f = np.where(better, f0, best_f)
-        best_x[better] = elites[better, 0]
-        # lines 12-13: refit mu and sigma to the elites (with optional smoothing, ours);
-        # a problem that has converged keeps its state while the others go on
-        a = config.smoothing
-        new_mu = a * elites.mean(axis=1) + (1 - a) * mu
-        new_sigma = np.maximum(a * elites.std(axis=1) + (1 - a) * sigma, config.min_sigma * width)
-        mu = np.where(active[:, None], new_mu, mu)
-        sigma = np.where(active[:, None], new_sigma, sigma)
-        t += 1  # line 14
-        its += active
-        if record:
-            history["mu"].append(mu.copy())
-            history["sigma"].append(sigma.copy())
-            history["samples"].append(X.copy())
-            history["elites"].append(elites.copy())
-            history["elite_objective"].append(R[rows, order].copy())
-        active &= ~np.all(sigma <= config.sigma_tol * width, axis=1)
-        if not active.any():
-            reason = "converged"
-            break
-        if config.time_budget is not None and time.perf_counter() - start >= config.time_budget:
-            reason = "time"
-            break
+    from tqdm import tqdm  # text bars: tqdm.auto warns in notebooks without ipywidgets
+
+    bar = tqdm(total=config.maxits, desc=f"CEM (Algorithm 2), {m} goal{'s' if m != 1 else ''}", unit="it",
+               disable=not progress, leave=False)
+    try:
+        # Algorithm 2, line 7: until converged, maxits or T_S
+        while t < config.maxits:
+            # line 8: N samples per problem from N(mu, sigma^2), clipped to the goal bounds
+            X = mu[:, None, :] + sigma[:, None, :] * normal((m, N, d))
+            np.clip(X, low, high, out=X)
+            # line 10: R = Dist_phi(c, X)
+            R = np.asarray(objective(X), dtype=np.float64)
+            if R.shape != (m, N):
+                raise ValueError(f"objective must return shape ({m}, {N}), got {R.shape}")
+            R = np.where(np.isfinite(R), R, np.inf)
+            # line 11: sort X by R; the first Ne are the elites
+            order = np.argsort(R, axis=1)[:, :Ne]
+            elites = X[rows, order]
+            # line 9: z = argmin_x Dist_phi(c, x) (ours: best over all iterations)
+            f0 = R[rows[:, 0], order[:, 0]]
+            better = active & (f0 < best_f)
+            best_f = np.where(better, f0, best_f)
+            best_x[better] = elites[better, 0]
+            # lines 12-13: refit mu and sigma to the elites (with optional smoothing, ours);
+            # a problem that has converged keeps its state while the others go on
+            a = config.smoothing
+            new_mu = a * elites.mean(axis=1) + (1 - a) * mu
+            new_sigma = np.maximum(a * elites.std(axis=1) + (1 - a) * sigma, config.min_sigma * width)
+            mu = np.where(active[:, None], new_mu, mu)
+            sigma = np.where(active[:, None], new_sigma, sigma)
+            t += 1  # line 14
+            its += active
+            if record:
+                history["mu"].append(mu.copy())
+                history["sigma"].append(sigma.copy())
+                history["samples"].append(X.copy())
+                history["elites"].append(elites.copy())
+                history["elite_objective"].append(R[rows, order].copy())
+            bar.update(1)
+            active &= ~np.all(sigma <= config.sigma_tol * width, axis=1)
+            if not active.any():
+                reason = "converged"
+                break
+            if config.time_budget is not None and time.perf_counter() - start >= config.time_budget:
+                reason = "time"
+                break
+        if reason != "maxits":  # said, not left as a bar that stops short
+            bar.total = t
+            bar.set_postfix_str("converged" if reason == "converged" else "time budget spent")
+    finally:
+        bar.close()
     return CEMResult(best_x, best_f, mu, sigma, t, reason, history, its)

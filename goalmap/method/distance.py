@@ -28,6 +28,7 @@ per instruction rather than once per sampled goal.
 from __future__ import annotations
 
 import copy
+import sys
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -37,6 +38,7 @@ from tqdm import tqdm  # text bars: tqdm.auto warns in notebooks without ipywidg
 
 from goalmap.core.boxes import as_bounds, to_unit
 from goalmap.core.checks import check_positive_int
+from goalmap.core.progress import early_stop_note
 from goalmap.core.threads import torch_threads
 from goalmap.core.timing import phase
 
@@ -358,7 +360,7 @@ def fit_distance(demo_codes, demo_embeddings, goals, goal_embeddings, bounds, *,
     curve = {"train": [], "holdout": []}
     with torch_threads(config.threads):
         bar = tqdm(range(config.epochs), desc="Dist_phi (Algorithm 1)", disable=not progress, leave=False)
-        for _ in bar:  # Algorithm 1, line 2: while not converged
+        for epoch in bar:  # Algorithm 1, line 2: while not converged
             net.train()
             total = 0.0
             for _ in range(config.batches_per_epoch):
@@ -384,6 +386,9 @@ def fit_distance(demo_codes, demo_embeddings, goals, goal_embeddings, bounds, *,
             else:
                 since += 1
                 if since >= config.patience:
+                    if progress:  # a bar that stops short, said as such
+                        bar.write(early_stop_note("Dist_phi", epoch + 1, config.epochs, config.patience,
+                                                  int(np.argmin(curve["holdout"])) + 1), file=sys.stderr)
                     break
     net.load_state_dict(best_state)
     dist.net = net.eval()

@@ -172,6 +172,11 @@ def _run(task, budget_steps, config: GEPConfig, seed, method: str, progress: boo
         if config.focus_points:
             shapes.append(point_features(traj, config.focus_points))
         bar.update(int(traj.lengths.sum()))
+        if n_fit < len(candidates) and buffer.steps < budget_steps:  # spent: the bar ends where the buffer does
+            bar.total = buffer.steps
+            bar.set_postfix_str(f"budget spent: {budget_steps - buffer.steps} steps left, fewer than the next "
+                                f"episode takes")
+            bar.refresh()
         return n_fit == len(candidates)
 
     try:

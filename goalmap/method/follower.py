@@ -284,7 +284,7 @@ class InstructionFollower:
         unique, inverse = np.unique(codes, axis=0, return_inverse=True)
         inverse = np.ravel(inverse)
         res = cem(self.distance.objective(unique), len(unique), self.distance.bounds, config=self.config.cem,
-                  seed=self._code_seeds(unique, seed), record=record)
+                  seed=self._code_seeds(unique, seed), record=record, progress=self.progress)
         if len(unique) == len(codes) and np.array_equal(inverse, np.arange(len(codes))):
             return res
         history = None if res.history is None else {k: [v[inverse] for v in vs] for k, vs in res.history.items()}

@@ -48,6 +48,7 @@ from goalmap.plots.follower import (
     draw_reconstructions,
     draw_score_bars,
     draw_training_curves,
+    followed_figsize,
     goal_grid,
 )
 from goalmap.plots.intermediate import draw_distance_map, draw_relabelled, draw_two_leg_fit
@@ -67,7 +68,7 @@ from goalmap.plots.style import (
 __all__ = [
     "ARENA_COLORS", "METHOD_COLORS", "METHOD_LABELS", "VARIANT_COLORS", "arena_limits", "draw_arena", "draw_cem_iterations",
     "draw_distance_map", "draw_relabelled", "draw_two_leg_fit",
-    "draw_experiment_panel", "draw_exploration_snapshots", "draw_followed", "draw_goal_metric", "draw_goals",
+    "draw_experiment_panel", "draw_exploration_snapshots", "draw_followed", "followed_figsize", "draw_goal_metric", "draw_goals",
     "draw_heatmap", "draw_instruction_panels", "draw_oracle", "draw_picks", "draw_reconstructions", "draw_score_bars", "draw_seed_curve",
     "draw_traj_metric", "draw_trajectories", "draw_training_curves", "figure_experiment",
     "figure_other_layout", "figure_steps_to_threshold", "figure_trajectory_goals", "goal_grid", "goal_positions", "instruction_colors", "legend_below",

@@ -53,7 +53,7 @@ def _replay(task, params) -> tuple[np.ndarray, np.ndarray]:
     return qpos, obs
 
 
-def _reacher_panels(task, qpos, instructions, size, substeps):
+def _reacher_panels(task, qpos, instructions, size, substeps, bar=None):
     """MuJoCo frames ``(frames, n, size, size, 3)`` of the replayed joint angles."""
     import mujoco
 
@@ -61,7 +61,12 @@ def _reacher_panels(task, qpos, instructions, size, substeps):
 
     env = task.make_env().unwrapped
     env.reset(seed=0)
-    model, data = env.model, env.data
+    model, data = env.model, env.data  # this environment's own copy: its colours change only this picture
+    # A light floor under dark targets (MuJoCo's default lighting renders the pale floor mid grey, the
+    # targets' grey on it)
+    model.vis.headlight.ambient[:] = 0.65
+    model.vis.headlight.diffuse[:] = 0.35
+    model.vis.headlight.specular[:] = 0.0
     renderer = mujoco.Renderer(model, size, size)
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
@@ -95,20 +100,22 @@ def _reacher_panels(task, qpos, instructions, size, substeps):
             renderer.update_scene(data, camera=cam)
             scene = renderer.scene
             for p in task.targets:
-                disc(scene, p, r_touch, (0.25, 0.25, 0.25, 0.55), 0.001)
+                disc(scene, p, r_touch, (0.12, 0.12, 0.12, 0.85), 0.001)
             for p in task.waypoints:
                 disc(scene, p, 0.006, (1.0, 1.0, 1.0, 0.9), 0.001)
             for p in ([] if np.isnan(way).any() else [way[0]]) + [tgt[0]]:
                 disc(scene, p, 1.9 * r_touch, color, 0.0005)
-                disc(scene, p, 1.5 * r_touch, (0.8, 0.8, 0.8, 1.0), 0.0007)
+                disc(scene, p, 1.4 * r_touch, (1.0, 1.0, 1.0, 1.0), 0.0007)
             for p in tips[: f + 1: max(1, substeps // 2)]:
                 disc(scene, p, 0.0035, color, 0.002)
             frames[f, j] = renderer.render()
+        if bar is not None:
+            bar.update(1)
     renderer.close()
     return frames
 
 
-def _masspoint_panels(task, obs, instructions, size, substeps):
+def _masspoint_panels(task, obs, instructions, size, substeps, bar=None):
     """Matplotlib frames ``(frames, n, size, size, 3)`` of the paths in the arena."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -132,17 +139,22 @@ def _masspoint_panels(task, obs, instructions, size, substeps):
             dot.set_data(path[f: f + 1, 0], path[f: f + 1, 1])
             fig.canvas.draw()
             frames[f, j] = np.asarray(fig.canvas.buffer_rgba())[..., :3]
+        if bar is not None:
+            bar.update(1)
     return frames
 
 
 def follow_frames(task, params, instructions=None, *, size: int = 200, columns: int = 5,
-                  substeps: int | None = None, hold: int = 8) -> np.ndarray:
+                  substeps: int | None = None, hold: int = 8, progress: bool = False) -> np.ndarray:
     """Frames ``(n_frames, height, width, 3)`` uint8 of ``params`` (row ``k``: the controller chosen for
     instruction ``instructions[k]``, default every instruction in order) followed side by side.
 
     Panels of ``size`` pixels, ``columns`` per row; ``substeps`` frames per environment step (default: 4
     on the Reacher's 15 steps, 1 on MassPoint's 50); the last frame is held ``hold`` more times.
+    ``progress`` shows a bar over the panels rendered.
     """
+    from tqdm import tqdm  # text bars: tqdm.auto warns in notebooks without ipywidgets
+
     params = np.asarray(params, dtype=np.float64)
     instructions = np.arange(task.n_instructions) if instructions is None else np.asarray(instructions)
     if params.ndim != 2 or len(params) != len(instructions):
@@ -150,10 +162,12 @@ def follow_frames(task, params, instructions=None, *, size: int = 200, columns: 
     if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 32:
         raise ValueError(f"size must be an int >= 32 (pixels), got {size!r}")
     qpos, obs = _replay(task, params)
-    if task.arena == "reacher":
-        panels = _reacher_panels(task, qpos, instructions, size, 4 if substeps is None else substeps)
-    else:
-        panels = _masspoint_panels(task, obs, instructions, size, 1 if substeps is None else substeps)
+    with tqdm(total=len(instructions), desc=f"video {task.name}", unit="panel", disable=not progress,
+              leave=False) as bar:
+        if task.arena == "reacher":
+            panels = _reacher_panels(task, qpos, instructions, size, 4 if substeps is None else substeps, bar)
+        else:
+            panels = _masspoint_panels(task, obs, instructions, size, 1 if substeps is None else substeps, bar)
     return _tile(panels, columns, hold)
 
 

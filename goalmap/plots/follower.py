@@ -11,7 +11,7 @@ from goalmap.plots.arenas import draw_instruction_panels, draw_trajectories, leg
 from goalmap.plots.exploration import goal_positions
 
 __all__ = ["PICK_COLORS", "draw_cem_iterations", "draw_followed", "draw_heatmap", "draw_picks", "draw_reconstructions",
-           "draw_score_bars", "draw_training_curves", "goal_grid"]
+           "draw_score_bars", "draw_training_curves", "followed_figsize", "goal_grid"]
 
 #: Colours of the rules of :func:`draw_picks`, in order (tab10 entries no method uses).
 PICK_COLORS = ("#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf")
@@ -177,13 +177,23 @@ def draw_training_curves(ax, curves: dict, *, ylabel: str = "loss", log_y: bool 
     return lines
 
 
-def draw_followed(axes, task, trajectories, scores, *, demos=None):
+def followed_figsize(task) -> tuple[float, float]:
+    """The size (inches) of :func:`draw_followed`'s figure with its legend: five panels a row."""
+    n = task.n_instructions
+    return 2.4 * min(5, n), 2.6 * int(np.ceil(n / 5)) + 0.7
+
+
+def draw_followed(axes, task, trajectories, scores, *, demos=None, legend: bool = False):
     """Every instruction followed: one panel per instruction (see :func:`draw_instruction_panels`).
 
     Row ``k`` of ``trajectories`` is the followed trajectory of instruction
     ``k``, drawn in its colour, with ``scores[k]`` and whether it is a
-    success in the title; ``demos`` (optional) are drawn thin and grey
-    underneath. Returns the panels used.
+    success in the title ("ok": the score is at most the task's
+    success threshold, else "miss"); ``demos`` (optional) are drawn thin and grey
+    underneath. ``legend`` adds, under the panels, a legend of the figure
+    saying what the lines, the rings and "ok" mean (give the figure
+    ``layout="constrained"`` to keep titles and legend inside it, as
+    ``goalmap follow`` does). Returns the panels used.
     """
     scores = np.asarray(scores, dtype=np.float64)
     n = task.n_instructions
@@ -200,7 +210,31 @@ def draw_followed(axes, task, trajectories, scores, *, demos=None):
             draw_trajectories(ax, shown, color="0.55", alpha=0.5, lw=0.7, end_marker=False)
         draw_trajectories(ax, trajectories.subset(np.array([k])), color=palette[k], alpha=0.95, lw=1.8)
         ax.set_title(f"{short_meaning(task, k)}: {scores[k]:.3f} {'ok' if ok[k] else 'miss'}")
+    if legend and panels:
+        _followed_legend(panels[0].figure, task, palette, demos is not None)
     return panels
+
+
+def _followed_legend(fig, task, palette, demos: bool):
+    """The legend of :func:`draw_followed`'s figure, under its panels."""
+    from matplotlib.lines import Line2D
+
+    from goalmap.envs.drawing import ARENA_COLORS
+
+    asks = "waypoint and target" if task.kind == "traj" else "target"
+    handles = [Line2D([], [], color=palette[0], lw=1.8, marker="o", ms=3,
+                      label="followed, in its instruction's colour (end: dot)")]
+    if demos:
+        handles.append(Line2D([], [], color="0.55", alpha=0.7, lw=0.9, label="demonstrations"))
+    handles += [
+        Line2D([], [], ls="none", marker="o", ms=9, mfc="none", mec=palette[0], mew=2.0,
+               label=f"the instructed {asks} (ring)"),
+        Line2D([], [], ls="none", marker="o", ms=7, mfc=ARENA_COLORS["target"], alpha=0.35,
+               mec=ARENA_COLORS["target"], label="targets, at their touch radius"),
+        Line2D([], [], ls="none", label=f"ok: score \u2264 {task.success_threshold:g} (success); miss: above"),
+    ]
+    fig.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), 3), frameon=False,
+               handlelength=1.6, fontsize="small")
 
 
 def draw_score_bars(ax, task, scores: dict):
