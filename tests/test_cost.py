@@ -8,7 +8,7 @@ import pytest
 from goalmap import cli
 from goalmap.core import timing
 from goalmap.experiments import experiment_names, plan_runs, read_result
-from goalmap.experiments.cost import estimate, format_seconds, measured_costs, schedule
+from goalmap.experiments.cost import RunCost, cost_table, estimate, format_seconds, measured_costs, schedule
 
 
 def test_phases_are_timed_exclusively(monkeypatch):
@@ -83,6 +83,16 @@ def test_schedule_and_format():
     assert [format_seconds(s) for s in (None, 42, 95, 3725)] == ["?", "42 s", "1 min 35 s", "1 h 02 min"]
 
 
+def test_the_total_says_what_is_measured_and_what_is_not():
+    run = plan_runs("data-efficiency", "quick")[0]
+    def total(*seconds):
+        costs = [RunCost(run, False, s, "unknown" if s is None else "same runs") for s in seconds]
+        return cost_table(costs, 2).splitlines()[-1]
+    assert total(30.0, 30.0).endswith("1 min 00 s of compute, about 30 s of wall clock with --jobs 2")
+    assert "at least 30 s of compute" in total(30.0, None) and "(and 1 runs never measured)" in total(30.0, None)
+    assert "no estimate of their cost" in total(None, None) and "0 s" not in total(None, None)
+
+
 def _main(*argv):
     out = io.StringIO()
     args = cli.build_parser().parse_args(list(argv))
@@ -94,7 +104,8 @@ def test_dry_run_lists_every_run_of_every_experiment_and_runs_nothing(tmp_path):
                        "--results", str(tmp_path / "r"))
     n = sum(len(plan_runs(name, "quick")) for name in experiment_names())
     assert code == 0 and f"{n} runs, 0 finished, {n} to do" in text
-    assert "with --jobs 2" in text and not (tmp_path / "r").exists()
+    # --jobs enters the wall clock of what is measured; with nothing on record the total says so instead
+    assert ("with --jobs 2" in text or "no estimate of their cost" in text) and not (tmp_path / "r").exists()
     code, text = _main("experiment", "data-efficiency", "--profile", "quick", "--dry-run", "--task", "masspoint-goal",
                        "--results", str(tmp_path / "r"))
     assert code == 0 and "reacher" not in text and "data-efficiency" in text

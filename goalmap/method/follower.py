@@ -42,7 +42,7 @@ from goalmap.method.encoders import Encoder, get_encoder
 from goalmap.method.follower_config import SEARCHES, FollowerConfig
 from goalmap.method.goal_index import GoalIndex
 from goalmap.method.goal_spaces import GoalSpace, embed
-from goalmap.method.inputs import check_buffer, check_warm_start, demo_trajectories
+from goalmap.method.inputs import check_buffer, check_warm_start, demo_places, demo_trajectories
 from goalmap.method.saved import read_follower, write_follower
 from goalmap.method.via import meeting_goals, training_goals
 
@@ -64,18 +64,6 @@ class Selection:
     entry_goals: np.ndarray | None = None
     """``(m, goal_dim)`` the goal of the chosen entries that GSP matched (the nearest to ``g*``, or the one
     enumerated; on a relabelled buffer, the pair of its path that was matched)."""
-
-
-def demo_places(demo_tr, idx, n_instructions: int) -> dict:
-    """Where the demonstrations start and end: ``{"demo_start": [x, y], "demo_ends": [[x, y] or None, ...]}``,
-    the mean first observation of all of them and, per instruction, the mean last observation of its own
-    (``None`` for an instruction with none). What a relation such as "the rightmost target" is read against
-    (:func:`goalmap.language.relations.ground`): the follower's own data, not the arena's coordinates."""
-    obs, lengths = np.asarray(demo_tr.obs, dtype=np.float64), np.asarray(demo_tr.lengths)
-    last = obs[np.arange(len(obs)), lengths]
-    idx = np.asarray(idx)
-    ends = [last[idx == k].mean(axis=0).round(6).tolist() if np.any(idx == k) else None for k in range(n_instructions)]
-    return {"demo_start": obs[:, 0].mean(axis=0).round(6).tolist(), "demo_ends": ends}
 
 
 class InstructionFollower:

@@ -1,5 +1,6 @@
-"""What the method's learners check of their inputs: a buffer of the task's sizes, demonstrations of its
-instructions (their observations and instruction indices only, never their actions)."""
+"""What the method's learners check and read of their inputs: a buffer of the task's sizes, demonstrations of
+its instructions (their observations and instruction indices only, never their actions), and where those
+demonstrations start and end."""
 
 from __future__ import annotations
 
@@ -52,6 +53,18 @@ def demo_trajectories(task, demos):
     if not np.all(np.isfinite(obs)):
         raise ValueError("demos.obs must be finite")
     return Trajectories(obs, lengths), idx
+
+
+def demo_places(demo_tr, idx, n_instructions: int) -> dict:
+    """Where the demonstrations start and end: ``{"demo_start": [x, y], "demo_ends": [[x, y] or None, ...]}``,
+    the mean first observation of all of them and, per instruction, the mean last observation of its own
+    (``None`` for an instruction with none). What a relation such as "the rightmost target" is read against
+    (:func:`goalmap.language.relations.ground`): the follower's own data, not the arena's coordinates."""
+    obs, lengths = np.asarray(demo_tr.obs, dtype=np.float64), np.asarray(demo_tr.lengths)
+    last = obs[np.arange(len(obs)), lengths]
+    idx = np.asarray(idx)
+    ends = [last[idx == k].mean(axis=0).round(6).tolist() if np.any(idx == k) else None for k in range(n_instructions)]
+    return {"demo_start": obs[:, 0].mean(axis=0).round(6).tolist(), "demo_ends": ends}
 
 
 def check_warm_start(warm, cls, config, buffer) -> None:

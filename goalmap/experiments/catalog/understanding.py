@@ -130,8 +130,7 @@ def relational_rates(task_names=GOAL_TASKS, *, seeds=range(5), demos_per_instruc
     from it too)."""
     from goalmap.language.relations import ground, relational_split
     from goalmap.language.understanding import MIN_CONFIDENCE
-    from goalmap.method.follower import demo_places
-    from goalmap.method.inputs import demo_trajectories
+    from goalmap.method.inputs import demo_places, demo_trajectories
     from goalmap.tasks.splits import nearest_instruction
 
     rows = []
