@@ -10,9 +10,6 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 CHAPTERS = sorted((ROOT / "notebooks").glob("*.md"))
-#: Chapters whose YAML cell metadata is not yet in jupytext's own layout: a save in Lab re-wraps their figure
-#: captions (the same values). `jupytext --to md:myst notebooks/NAME.md` writes one in that layout.
-NOT_YET_IN_JUPYTEXT_LAYOUT = {"10_language.md"}
 
 
 def _make_n(*args, env=None):
@@ -72,8 +69,6 @@ def test_a_chapter_saved_unchanged_is_byte_for_byte_the_same(chapter):
     jupytext = pytest.importorskip("jupytext")
     from jupytext.config import load_jupytext_configuration_file
 
-    if chapter in NOT_YET_IN_JUPYTEXT_LAYOUT:
-        pytest.xfail("its captions are not yet wrapped as jupytext writes them")
     config = load_jupytext_configuration_file(str(ROOT / "notebooks" / "jupytext.toml"))
     text = (ROOT / "notebooks" / chapter).read_text()
     assert jupytext.writes(jupytext.reads(text, fmt="md:myst"), fmt="md:myst", config=config) == text, (
