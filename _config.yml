@@ -24,8 +24,10 @@ parse:
     - deflist
     - substitution
 
-# No repository, launch or Binder/Colab buttons: the chapters are MyST text notebooks, which those
-# services do not open; README.md says how to run them (make lab).
+# No repository, launch or Binder/Colab buttons: those open a notebook from a published repository in an
+# environment of their own, and every chapter imports this project's library (the experiments also read
+# its committed results); book/intro.md, "How to read and run this book", tells the reader so. The theme's
+# download button offers each chapter's source (.md) and, by book/_ext/downloads.py, its executed .ipynb.
 html:
   favicon: book/figures/favicon.png
   use_repository_button: false
@@ -36,6 +38,7 @@ sphinx:
   local_extensions:
     no_thebe: book/_ext  # no Thebe scripts (no live-code button; they log an error on every page)
     executed: book/_ext  # the cache of executed chapters, by a hash of their inputs
+    downloads: book/_ext  # each executed chapter as an .ipynb in the page's download button
   extra_extensions:
     - sphinx-mathjax-offline  # MathJax from the book's own _static, no CDN: math renders offline
   config:
