@@ -23,7 +23,7 @@ from goalmap.experiments.catalog.language import (
 from goalmap.experiments.catalog.language_results import split_table
 from goalmap.language import EnglishInstructions, encoders
 
-pytest.importorskip("sentence_transformers", reason="the language extra (pip install 'goalmap[language]') is missing")
+pytest.importorskip("sentence_transformers", reason="the language extra (pip install -e '.[language]') is missing")
 
 TINY = LanguageConfig(grid=(500,), demos_per_instruction=1, sentences_per_demo=2)
 

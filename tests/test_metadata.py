@@ -62,3 +62,21 @@ def test_the_wheel_metadata(wheel):
     assert not any(c.startswith("License ::") for c in classifiers)  # the SPDX expression says it
     urls = dict(u.split(", ", 1) for u in meta.get_all("Project-URL"))
     assert urls["Paper"].startswith("https://openreview.net/")
+
+
+def test_the_readme_gives_the_light_install_and_names_every_extra():
+    import tomllib
+
+    readme = (ROOT / "README.md").read_text()
+    setup = readme.split("## Set-up", 1)[1].split("\n## ", 1)[0]
+    assert "pip install -e .  " in setup and "pip install -e '.[language]'" in setup
+    extras = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["optional-dependencies"]
+    for extra in extras:
+        assert f"- `{extra}`: " in setup, extra
+
+
+def test_no_install_hint_names_an_index_that_does_not_serve_goalmap():
+    """goalmap is installed from a clone (`pip install -e '.[extra]'`): no index serves `goalmap[extra]`."""
+    texts = [*(ROOT / "goalmap").rglob("*.py"), ROOT / "README.md", *(ROOT / "book").glob("*.md"),
+             *(ROOT / "notebooks").glob("*.md")]
+    assert not [p.relative_to(ROOT) for p in texts if "goalmap[" in p.read_text()]

@@ -147,7 +147,7 @@ def test_panel_errors(mp, monkeypatch):
     with pytest.raises(TypeError, match="follower"):
         follow_panel(None, task)
     monkeypatch.setitem(sys.modules, "ipywidgets", None)  # as if it were not installed
-    with pytest.raises(ImportError, match=r"goalmap\[lab\]"):
+    with pytest.raises(ImportError, match=r"pip install -e '\.\[lab\]'"):
         follow_panel(follower, task)
 
 

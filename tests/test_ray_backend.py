@@ -206,11 +206,11 @@ def test_without_ray_the_backend_names_the_extra(monkeypatch, tmp_path, capsys):
     from goalmap.cli import main
 
     monkeypatch.setitem(sys.modules, "ray", None)  # as if it were not installed
-    with pytest.raises(ImportError, match=r"goalmap\[cluster\]"):
+    with pytest.raises(ImportError, match=r"pip install -e '\.\[cluster\]'"):
         make_backend("ray", 2, None)
     code = main(["experiment", "data-efficiency", "--task", "masspoint-goal", "--method", "bc", "--seeds", "0",
                  "--results", str(tmp_path), "--backend", "ray", "--quiet"])
-    assert code == 2 and "goalmap[cluster]" in capsys.readouterr().err
+    assert code == 2 and "pip install -e '.[cluster]'" in capsys.readouterr().err
     assert not list(tmp_path.glob("*/*.json"))
 
 

@@ -42,7 +42,7 @@ def add_experiment_parser(sub) -> None:
                         "--cpus-per-run)")
     p.add_argument("--backend", choices=("local", "ray"), default="local",
                    help="where the runs execute: local worker processes (default), or one Ray task per run on "
-                        "a Ray cluster (needs the [cluster] extra: pip install 'goalmap[cluster]')")
+                        "a Ray cluster (needs the [cluster] extra: pip install -e '.[cluster]' in a clone of goalmap)")
     p.add_argument("--address", default=None,
                    help="with --backend ray: the cluster to join (HOST:PORT, or auto; default: RAY_ADDRESS, "
                         "else a Ray instance started on this machine)")

@@ -41,8 +41,9 @@ def add_follow_parser(sub) -> None:
     p.add_argument("--demos", type=positive_int, default=None,
                    help="demonstrations per instruction; required unless --load")
     p.add_argument("--instruction-set", choices=("onehot", "english"), default="onehot",
-                   help="the instructions: one-hot codes (default), or English sentences (the [language] extra: "
-                        "Dist_phi trained on demonstrations labelled with the training sentences)")
+                   help="the instructions: one-hot codes (default), or English sentences (the [language] extra, "
+                        "pip install -e '.[language]': Dist_phi trained on demonstrations labelled with the training "
+                        "sentences)")
     p.add_argument("--load", type=Path, default=None, metavar="DIR",
                    help="follow with the follower saved in DIR (no exploration, no fit)")
     p.add_argument("--say", action="append", default=None, metavar="SENTENCE",

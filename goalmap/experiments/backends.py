@@ -183,7 +183,7 @@ class PoolBackend:
 # -- Ray ----------------------------------------------------------------------------------
 
 #: What to install for the Ray backend.
-RAY_EXTRA = "pip install 'goalmap[cluster]'"
+RAY_EXTRA = "pip install -e '.[cluster]' in a clone of goalmap"
 
 
 def import_ray():

@@ -11,7 +11,7 @@ instructions are English sentences:
   tasks, ``"composition"`` (waypoint-target pairs never trained on);
 - :mod:`goalmap.language.encoders` turns sentences into codes, offline:
   MiniLM (``all-MiniLM-L6-v2``, 384-D, the default) or WordLlama (256-D);
-  both need ``pip install 'goalmap[language]'``;
+  both need the ``[language]`` extra (``pip install -e '.[language]'`` in a clone);
 - :mod:`goalmap.language.projection` (ours) maps an embedding onto the
   directions that tell the training instructions apart (shrunk linear
   discriminant analysis, fitted on the training sentences only): the

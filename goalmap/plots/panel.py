@@ -183,7 +183,8 @@ def follow_panel(follower, task, *, choice: int = 0, animate: bool = False, size
     try:
         import ipywidgets as w
     except ImportError as exc:
-        raise ImportError("the panel needs ipywidgets: pip install 'goalmap[lab]' (or make lab)") from exc
+        raise ImportError("the panel needs ipywidgets: pip install -e '.[lab]' in a clone of goalmap "
+                          "(or make lab)") from exc
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
