@@ -114,6 +114,41 @@ def test_step_limit_truncates():
     assert trunc and not term
 
 
+def test_the_step_limit_is_the_environments_argument_not_a_time_limit():
+    """No TimeLimit wrapper (max_episode_steps None): an episode made longer runs to its own max_steps."""
+    assert all(gym.spec(env_id).max_episode_steps is None for env_id in IDS)
+    env = gym.make("goalmap/MassPointGoal-v0", max_steps=100)
+    assert "TimeLimit" not in str(env) and env.unwrapped.cfg.max_steps == 100
+    env.reset(seed=0)
+    for t in range(1, 101):
+        _, _, term, trunc, _ = env.step(np.ones(1))  # the tightest circle: no wall, no target
+        if term or trunc:
+            break
+    assert trunc and not term and t == 100
+
+
+def test_gymnasium_imports_goalmap_for_an_id_that_names_it(tmp_path):
+    """`gym.make("goalmap:goalmap/...")` in a program that never imports goalmap (the README's form)."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    code = ("import sys, gymnasium as gym\n"
+            "assert 'goalmap' not in sys.modules\n"
+            "try:\n    gym.make('goalmap/MassPointGoal-v0')\nexcept gym.error.Error as exc:\n    print('unknown:', exc)\n"
+            "env = gym.make('goalmap:goalmap/MassPointGoal-v0')\n"
+            "print(type(env.unwrapped).__name__, env.reset(seed=0)[0].shape)\n")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    lines = proc.stdout.splitlines()
+    assert lines[0].startswith("unknown:") and "goalmap" in lines[0]  # without the module: not found
+    assert lines[1] == "MassPointGoalEnv (2,)"
+
+
 def test_reacher_starts_pointing_right():
     env = gym.make("goalmap/ReacherGoal-v0")
     obs, _ = env.reset(seed=0)

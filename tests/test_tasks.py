@@ -129,3 +129,33 @@ def test_repeated_demonstrations_are_copies_of_one_draw():
     b, c = task.demonstrate(2, seed=7), task.demonstrate(2, seed=8)
     assert not np.array_equal(b.obs, a.obs) and not np.array_equal(b.obs, c.obs)
     np.testing.assert_array_equal(b.obs, make_task("masspoint-traj").demonstrate(2, seed=7).obs)
+
+
+def test_help_on_task_names_its_attributes_and_make_task_its_types():
+    import inspect
+    import pydoc
+
+    import goalmap
+
+    text = pydoc.render_doc(goalmap.Task, renderer=pydoc.plaintext)
+    for attribute in ("instructions:", "meanings:", "targets, waypoints:", "language:", "max_steps:"):
+        assert attribute in text, attribute
+    hints = inspect.signature(make_task).parameters
+    assert all(p.annotation is not inspect.Parameter.empty for p in hints.values())
+    assert inspect.signature(make_task).return_annotation == "Task"
+
+
+def test_the_repr_of_trajectories_and_demos_gives_sizes_not_arrays():
+    from goalmap import Demos, Trajectories
+
+    task = make_task("masspoint-goal")
+    params = np.random.default_rng(0).uniform(-1, 1, (300, task.param_dim))
+    traj = task.rollout(params)
+    text = repr(traj)
+    lo, hi = traj.lengths.min(), traj.lengths.max()
+    assert text == f"Trajectories(n=300, obs=300x51x2 float32, lengths {lo} to {hi}, steps={traj.steps:,})"
+    assert repr(traj.subset([])) == "Trajectories(n=0, obs=0x51x2 float32, lengths none, steps=0)"
+    demos = task.demonstrate(2, seed=0)
+    assert isinstance(demos, Demos) and repr(demos).startswith("Demos(n=10, obs=10x51x2 float32, lengths ")
+    assert "instructions=5, actions=10x50x1" in repr(demos) and "array" not in repr(demos)
+    assert isinstance(demos.trajectories(), Trajectories) and len(repr(demos)) < 200

@@ -61,8 +61,15 @@ class Trajectories:
         """The rows ``idx``."""
         return Trajectories(self.obs[idx], self.lengths[idx])
 
+    def _summary(self) -> str:
+        span = f"{self.lengths.min()} to {self.lengths.max()}" if len(self) else "none"
+        return f"n={len(self)}, obs={_shape(self.obs)} {self.obs.dtype}, lengths {span}, steps={self.steps:,}"
 
-@dataclass
+    def __repr__(self) -> str:  # sizes only: a batch holds thousands of observations
+        return f"{type(self).__name__}({self._summary()})"
+
+
+@dataclass(repr=False)  # the sizes of Trajectories' repr, and those of the fields it has
 class Demos(Trajectories):
     """Demonstrations: trajectories plus their instructions and the demonstrator's actions."""
 
@@ -91,6 +98,18 @@ class Demos(Trajectories):
     def trajectories(self) -> Trajectories:
         """The observations only: what the method of the paper is given."""
         return Trajectories(self.obs, self.lengths)
+
+    def __repr__(self) -> str:
+        parts = [self._summary()]
+        if self.instruction_indices is not None:
+            parts.append(f"instructions={len(np.unique(self.instruction_indices))}")
+        optional = ("actions", "codes", "sentences", "observed", "tries")
+        parts += [f"{name}={_shape(getattr(self, name))}" for name in optional if getattr(self, name) is not None]
+        return f"Demos({', '.join(parts)})"
+
+
+def _shape(a) -> str:
+    return "x".join(str(d) for d in np.shape(a)) or "()"
 
 
 def own_codes(demos, code_dim: int) -> np.ndarray | None:

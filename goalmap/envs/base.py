@@ -162,6 +162,12 @@ def register_environment(env: Environment, *, replace: bool = False) -> Environm
 
     ``replace=True`` lets a record of the same name be registered again (a
     notebook re-run); otherwise a second record of one name is an error.
+
+    Each id is registered with ``max_episode_steps=None``, so ``gym.spec(id).max_episode_steps`` is ``None``:
+    an episode's step limit is an argument of the environment (``max_steps``; MassPoint's 50, the Reacher's 15),
+    which ends its own episodes, so a ``TimeLimit`` fixed at registration would repeat the default and cut
+    short a longer episode (``gym.make(id, max_steps=100)`` would stop at 50). The limit of an environment
+    is ``env.unwrapped.cfg.max_steps``, a task's ``task.max_steps``.
     """
     if not isinstance(env, Environment):
         raise TypeError(f"env must be a goalmap.envs.Environment, got {type(env).__name__}")
@@ -178,7 +184,7 @@ def register_environment(env: Environment, *, replace: bool = False) -> Environm
         if env_id in registry and replace:
             del registry[env_id]
         if env_id not in registry:
-            # The environments end their own episodes (step limit included): no TimeLimit wrapper.
+            # The environments end their own episodes (step limit included): no TimeLimit wrapper (see above).
             register(id=env_id, entry_point=env.entry_points[kind], max_episode_steps=None)
     _REGISTRY[env.name] = env
     note_registration()  # the module that registered it: a sweep's workers import it

@@ -6,8 +6,8 @@
 """
 
 from goalmap.core.trajectories import Demos, Trajectories  # noqa: F401  (a task's data types)
-from goalmap.tasks.kinds import KIND_SPECS, KindSpec, kind_spec, random_binary_codes
-from goalmap.tasks.task import INSTRUCTION_SETS, Task, make_task
+from goalmap.tasks.kinds import INSTRUCTION_SETS, KIND_SPECS, KindSpec, kind_spec, random_binary_codes
+from goalmap.tasks.task import Task, make_task
 
 __all__ = ["INSTRUCTION_SETS", "KIND_SPECS", "KindSpec", "Task", "kind_spec", "make_task", "random_binary_codes"]
 

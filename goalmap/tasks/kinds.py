@@ -7,7 +7,7 @@ search and goal space, and the exploration's focus). The follower
 (:meth:`goalmap.method.follower_config.FollowerConfig.for_task`) and the
 exploration (:meth:`goalmap.method.exploration.GEPConfig.for_task`) read
 them here; nothing else decides by a task's kind. How an instruction is
-coded (one-hot, random binary) is here too.
+coded (one-hot, random binary, English sentences, or given codes) is here too.
 """
 
 from __future__ import annotations
@@ -74,3 +74,42 @@ def random_binary_codes(n: int, dim: int = RANDOM_BINARY_DIM, seed: int | None =
     rng = np.random.default_rng(0 if seed is None else seed)
     ints = rng.choice(np.arange(1, 2**dim), size=n, replace=False)
     return ((ints[:, None] >> np.arange(dim)[None]) & 1).astype(np.float32)
+
+
+#: The instruction sets a task names (:func:`instruction_codes`); an array of codes is also one.
+INSTRUCTION_SETS = ("onehot", "random-binary", "english")
+
+
+def instruction_codes(task, instruction_set, seed) -> tuple[np.ndarray, object]:
+    """The codes ``(n_instructions, code_dim)`` float32 of ``task``'s instructions under ``instruction_set`` (a
+    name of :data:`INSTRUCTION_SETS`, an English instruction set or an array of codes), checked, and the
+    task's English sentences (:class:`goalmap.language.TaskLanguage`; ``None`` for any other set)."""
+    n, language = len(task.instruction_targets), None
+    if isinstance(instruction_set, str):
+        if instruction_set == "onehot":
+            return onehot_codes(task.kind, len(task.targets), len(task.waypoints)), None
+        if instruction_set == "random-binary":
+            return random_binary_codes(n, seed=seed), None
+        if instruction_set == "english":
+            from goalmap.language import EnglishInstructions  # the grammar; its encoder is an optional extra
+
+            instruction_set = EnglishInstructions()
+        else:
+            raise ValueError(
+                f"instruction_set must be one of {INSTRUCTION_SETS}, an EnglishInstructions or an array of codes, "
+                f"got {instruction_set!r}"
+            )
+    if callable(getattr(instruction_set, "build_language", None)):  # an English instruction set
+        language = instruction_set.build_language(task, seed)
+        instruction_set = language.codes  # checked as any array of codes
+    try:
+        codes = np.array(instruction_set, dtype=np.float32)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"instruction_set must be a name or an array of codes, got {instruction_set!r}") from exc
+    if codes.ndim != 2 or codes.shape[0] != n or codes.shape[1] < 1:
+        raise ValueError(f"instruction_set must have shape ({n}, d): one code per instruction, got {codes.shape}")
+    if not np.all(np.isfinite(codes)):
+        raise ValueError("instruction_set must hold finite codes")
+    if len(np.unique(codes, axis=0)) != n:
+        raise ValueError("instruction_set must hold distinct codes, one per instruction")
+    return codes, language

@@ -14,8 +14,11 @@ from __future__ import annotations
 import dataclasses
 import json
 
+from typing import TYPE_CHECKING
+
 import gymnasium as gym
 import numpy as np
+from numpy.typing import ArrayLike
 
 from goalmap.core import metrics
 from goalmap.core.checks import check_int
@@ -24,10 +27,11 @@ from goalmap.core.timing import phase
 from goalmap.core.trajectories import Demos, Trajectories
 from goalmap.envs import DemoConfig, get_environment, split_task_name, task_names
 from goalmap.envs.demonstrators import demonstrate, get_demonstrator
-from goalmap.tasks.kinds import kind_spec, onehot_codes, random_binary_codes
+from goalmap.tasks.kinds import instruction_codes, kind_spec
 from goalmap.tasks.rollouts import reference_rollout
 
-INSTRUCTION_SETS = ("onehot", "random-binary", "english")
+if TYPE_CHECKING:  # the grammar is imported when a task asks for English
+    from goalmap.language import EnglishInstructions
 
 #: The last demonstrations drawn, by (task identity, count, seed, demonstrator settings): a seeded
 #: draw is the same every time, and the planner of reacher-traj is slow (ours: kept in this process only; the
@@ -42,10 +46,30 @@ def __getattr__(name):
 
 
 class Task:
-    """An instruction-following task (see :func:`make_task`)."""
+    """An instruction-following task: an arena, a kind of task and an instruction set (see :func:`make_task`).
 
-    def __init__(self, name, *, targets=None, waypoints=None, action_space="default",
-                 instruction_set="onehot", seed=None, start_noise: float = 0.0, demonstrator: str | None = None):
+    Instructions are numbered ``0 .. n_instructions - 1``; everything per instruction is in that order.
+
+    Attributes:
+        name: ``"<arena>-<kind>"`` (``"masspoint-goal"``); ``arena`` and ``kind`` (``"goal"``, ``"traj"``).
+        instructions: ``(n_instructions, code_dim)`` float32, the code ``c`` of each instruction, what the
+            follower is given (one-hot by default; ``instruction_set`` of :func:`make_task`).
+        meanings: what each instruction asks, in words (``"reach target 2"``, ``"pass waypoint 0, then reach
+            target 1"``), a list of ``n_instructions`` strings; ``instruction_targets`` and
+            ``instruction_waypoints`` (``-1``: none) are its target and waypoint as row numbers.
+        targets, waypoints: ``(k, 2)`` and ``(m, 2)`` their positions (``m = 0`` on goal tasks).
+        language: an English task's sentences and their codes (:class:`goalmap.language.TaskLanguage`), else
+            ``None``.
+        max_steps: ``T``, the step limit of an episode (one ends sooner on touching a target, or a wall).
+        goal_dim, goal_bounds: a goal's size (2: ``o_T``; 4: ``(o_mid, o_T)``, :meth:`goals`) and box.
+        policy: the controllers (:class:`goalmap.MLPPolicy`; :attr:`param_dim` parameters each).
+        success_threshold: an instruction is followed when its score is at most this (:meth:`success`).
+        environment, demonstrator: the arena's record and who demonstrates its instructions.
+    """
+
+    def __init__(self, name: str, *, targets: ArrayLike | None = None, waypoints: ArrayLike | None = None,
+                 action_space: str = "default", instruction_set: str | ArrayLike | EnglishInstructions = "onehot",
+                 seed: int | None = None, start_noise: float = 0.0, demonstrator: str | None = None):
         if not isinstance(name, str) or name not in task_names():
             raise ValueError(f"name must be one of {task_names()}, got {name!r}")
         self.name = name
@@ -106,9 +130,7 @@ class Task:
             self.meanings = [f"pass waypoint {j}, then reach target {i}"
                              for j, i in zip(self.instruction_waypoints, self.instruction_targets)]
         self.instruction_set = instruction_set
-        self.language = None
-        """The English sentences and their codes (:class:`goalmap.language.TaskLanguage`), or ``None``."""
-        self.instructions = self._codes(instruction_set, seed)
+        self.instructions, self.language = instruction_codes(self, instruction_set, seed)
         self.demonstrator = get_demonstrator(self.arena if demonstrator is None else demonstrator)
         """Who demonstrates its instructions (:class:`goalmap.envs.demonstrators.Demonstrator`; default the
         arena's own)."""
@@ -130,37 +152,6 @@ class Task:
     @property
     def code_dim(self) -> int:
         return self.instructions.shape[1]
-
-    def _codes(self, instruction_set, seed) -> np.ndarray:
-        n = self.n_instructions
-        if isinstance(instruction_set, str):
-            if instruction_set == "onehot":
-                return onehot_codes(self.kind, len(self.targets), len(self.waypoints))
-            if instruction_set == "random-binary":
-                return random_binary_codes(n, seed=seed)
-            if instruction_set == "english":
-                from goalmap.language import EnglishInstructions  # the grammar; its encoder is an optional extra
-
-                instruction_set = EnglishInstructions()
-            else:
-                raise ValueError(
-                    f"instruction_set must be one of {INSTRUCTION_SETS}, an EnglishInstructions or an array of codes, "
-                    f"got {instruction_set!r}"
-                )
-        if callable(getattr(instruction_set, "build_language", None)):  # an English instruction set
-            self.language = instruction_set.build_language(self, seed)
-            instruction_set = self.language.codes  # checked as any array of codes
-        try:
-            codes = np.array(instruction_set, dtype=np.float32)
-        except (TypeError, ValueError) as exc:
-            raise TypeError(f"instruction_set must be a name or an array of codes, got {instruction_set!r}") from exc
-        if codes.ndim != 2 or codes.shape[0] != n or codes.shape[1] < 1:
-            raise ValueError(f"instruction_set must have shape ({n}, d): one code per instruction, got {codes.shape}")
-        if not np.all(np.isfinite(codes)):
-            raise ValueError("instruction_set must hold finite codes")
-        if len(np.unique(codes, axis=0)) != n:
-            raise ValueError("instruction_set must hold distinct codes, one per instruction")
-        return codes
 
     @property
     def sentences(self) -> list[tuple[str, int]] | None:
@@ -364,8 +355,9 @@ class Task:
                 f"action_space={self.action_space!r}, param_dim={self.param_dim})")
 
 
-def make_task(name, *, targets=None, waypoints=None, action_space="default",
-              instruction_set="onehot", seed=None, demonstrator: str | None = None) -> Task:
+def make_task(name: str, *, targets: ArrayLike | None = None, waypoints: ArrayLike | None = None,
+              action_space: str = "default", instruction_set: str | ArrayLike | EnglishInstructions = "onehot",
+              seed: int | None = None, demonstrator: str | None = None) -> Task:
     """Build a :class:`Task` by name: ``masspoint-goal``, ``masspoint-traj``, ``reacher-goal``, ``reacher-traj``.
 
     ``targets`` / ``waypoints`` override the default layouts; ``action_space``
