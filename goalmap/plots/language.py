@@ -12,6 +12,7 @@ import numpy as np
 from goalmap.envs.drawing import draw_arena, instruction_colors
 from goalmap.plots.arenas import draw_trajectories
 from goalmap.plots.follower import draw_heatmap, goal_grid
+from goalmap.plots.style import BOOK_TEXT_PT
 
 __all__ = ["LABELS", "SPLIT_MARKERS", "draw_distance_map", "draw_embedding", "draw_said", "draw_split_bars",
            "figure_distance_maps", "figure_embeddings", "figure_refusal_roc", "figure_said", "figure_splits", "label",
@@ -100,7 +101,7 @@ def draw_said(ax, task, said, *, title: str | None = None):
     draw_arena(ax, task, instruction=said.meant, labels=True, route=False)
     if said.refused is not None:
         ax.text(0.5, 0.5, "refused: the robot\ndoes not move", transform=ax.transAxes, ha="center", va="center",
-                fontsize=10, color="#b2182b", bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "#b2182b"})
+                fontsize=BOOK_TEXT_PT, color="#b2182b", bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "#b2182b"})
         if title is not None:
             ax.set_title(title)
         return ax

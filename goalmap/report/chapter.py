@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from IPython.display import Markdown
 
-from goalmap.experiments import PROJECT_ROOT, full_results, get_experiment, results_for, thresholds
+from goalmap.experiments import PROJECT_ROOT, full_results, get_experiment, plan_runs, results_for, thresholds
 from goalmap.experiments.summary import threshold_markdown
 from goalmap.plots import figure_experiment, method_label, use_book_style
 from goalmap.report import report
@@ -41,12 +41,15 @@ def show_config(name: str) -> str:
 
 
 def full_figure(name: str):
-    """The figure of the committed full results of ``name``, or the table of what is there so far."""
-    full = full_results(name)
+    """The figure of the committed full results of ``name``, of the tasks all of whose runs are committed
+    (those not yet complete named), or the table of what is there when no task's are."""
+    full = full_results(name, by_task=True)
     if full is None:
         print("The full-profile results are not all committed yet:")
         return steps_table(name)
-    print(f"{len(full)} runs (full profile, results/{name})")
+    waiting = [t for t in dict.fromkeys(r.task for r in plan_runs(name, "full")) if t not in {r["task"] for r in full}]
+    print(f"{len(full)} runs (full profile, results/{name})"
+          + (f"; not yet complete, so not drawn: {', '.join(waiting)}" if waiting else ""))
     return figure_experiment(full, name, thresholds(), save_to=FIGURES / name)
 
 
