@@ -49,7 +49,7 @@ def full_figure(name: str):
         return steps_table(name)
     waiting = [t for t in dict.fromkeys(r.task for r in plan_runs(name, "full")) if t not in {r["task"] for r in full}]
     print(f"{len(full)} runs (full profile, results/{name})"
-          + (f"; not yet complete, so not drawn: {', '.join(waiting)}" if waiting else ""))
+          + (f";\nnot yet complete, so left empty: {', '.join(waiting)}" if waiting else ""))
     return figure_experiment(full, name, thresholds(), save_to=FIGURES / name)
 
 
