@@ -6,6 +6,8 @@ from pathlib import Path
 
 import pytest
 
+from book_chapter import CHAPTER  # tests/book_chapter.py
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -14,25 +16,6 @@ def executed():
     if str(ROOT / "book" / "_ext") not in sys.path:  # importable by name, as Sphinx imports it: the executor's
         sys.path.insert(0, str(ROOT / "book" / "_ext"))  # worker processes import its functions by name
     return importlib.import_module("executed")
-
-
-CHAPTER = """---
-jupytext:
-  text_representation:
-    format_name: myst
-kernelspec:
-  display_name: Python 3
-  language: python
-  name: python3
----
-
-# A chapter
-
-```{code-cell} ipython3
-print(1 + 1)
-```
-"""
-
 
 @pytest.fixture
 def project(tmp_path):

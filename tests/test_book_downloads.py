@@ -11,6 +11,8 @@ from types import SimpleNamespace
 import pytest
 import yaml
 
+from book_chapter import CHAPTER  # tests/book_chapter.py
+
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = yaml.safe_load((ROOT / "_config.yml").read_text())
 
@@ -51,25 +53,6 @@ def test_an_executed_notebook_is_put_where_the_download_button_points(downloads,
     prose = {"page_source_suffix": ".md"}  # a page that is no notebook: no .ipynb offered
     downloads.offer_notebook(app, "book/intro", "page.html", prose, None)
     assert "ipynb_source" not in prose
-
-
-CHAPTER = """---
-jupytext:
-  text_representation:
-    format_name: myst
-kernelspec:
-  display_name: Python 3
-  language: python
-  name: python3
----
-
-# A chapter
-
-```{code-cell} ipython3
-print(1 + 1)
-```
-"""
-
 
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("jupyter-book", path=str(Path(sys.executable).parent)) is None,
