@@ -30,7 +30,7 @@ notebooks: $(STAMP)
 # on the quick profile, one worker process per core (the cells of a notebook stay on one worker, in order).
 test: notebooks browser
 	GOALMAP_PROFILE=quick $(BIN)/python -m pytest $(HEAVY_FIRST) notebooks/*.ipynb tests --nbval-lax \
-		-p no:cacheprovider -n auto --dist loadgroup --no-loadscope-reorder --durations=15
+		-p no:cacheprovider -n auto --dist loadgroup --no-loadscope-reorder --durations=40
 
 # The longest chapters first (each runs whole on one worker), so that the short tests fill the cores at the end
 # instead of one long chapter running alone (pytest collects a path given twice once; xdist keeps this order).

@@ -110,9 +110,10 @@ def test_a_sweep_shares_fits_between_experiments(tmp_path):
     assert json.loads(alone[0].read_text())["curve"] == e4["curve"]
 
 
-def test_a_cached_reacher_plan_is_the_plan_bit_for_bit(tmp_path):
+def test_a_cached_reacher_plan_is_the_plan_bit_for_bit(tmp_path, monkeypatch):
     import importlib
 
+    monkeypatch.delenv(fit_cache.PLAN_CACHE_ENV, raising=False)  # the sweep's cache alone
     reacher_demo = importlib.import_module("goalmap.envs.reacher.demonstrator")  # the module, not its function
 
     task = goalmap.make_task("reacher-traj")
@@ -148,9 +149,10 @@ def _slow_entry(folder, log):
         return fit_cache.arrays("test-arrays", {"x": 1}, compute)[0].tolist()
 
 
-def test_workers_that_need_one_entry_at_once_compute_it_once(tmp_path):
+def test_workers_that_need_one_entry_at_once_compute_it_once(tmp_path, monkeypatch):
     import multiprocessing
 
+    monkeypatch.delenv(fit_cache.PLAN_CACHE_ENV, raising=False)  # the sweep's own cache, as the workers share it
     log = tmp_path / "log"
     with multiprocessing.get_context("fork").Pool(2) as pool:
         out = pool.starmap(_slow_entry, [(str(tmp_path / "cache"), str(log))] * 2)
@@ -158,7 +160,7 @@ def test_workers_that_need_one_entry_at_once_compute_it_once(tmp_path):
     assert log.read_text().count("computed") == 1
 
 
-def test_the_plan_cache_named_by_the_environment_keeps_arrays_outside_a_sweep(tmp_path, monkeypatch):
+def test_the_plan_cache_named_by_the_environment_keeps_arrays_inside_and_outside_a_sweep(tmp_path, monkeypatch):
     calls = []
 
     def compute():
@@ -172,6 +174,10 @@ def test_the_plan_cache_named_by_the_environment_keeps_arrays_outside_a_sweep(tm
     first = fit_cache.arrays("test-env", {"x": 2}, compute)
     again = fit_cache.arrays("test-env", {"x": 2}, compute)
     assert len(calls) == 2 and all(np.array_equal(a, b) and a.dtype == b.dtype for a, b in zip(first, again))
-    with fit_cache.using(tmp_path / "sweep"):  # a sweep's own cache comes first
+    with fit_cache.using(tmp_path / "sweep"):  # a sweep reads what the processes before it planned
+        fit_cache.arrays("test-env", {"x": 2}, compute)
+    assert len(calls) == 2 and not (tmp_path / "sweep" / "test-env").exists()
+    monkeypatch.delenv(fit_cache.PLAN_CACHE_ENV)
+    with fit_cache.using(tmp_path / "sweep"):  # without it, in the sweep's own cache
         fit_cache.arrays("test-env", {"x": 2}, compute)
     assert len(calls) == 3 and len(list((tmp_path / "sweep" / "test-env").glob("*.npz"))) == 1

@@ -257,6 +257,31 @@ def test_held_out_sentences_lie_nearer_their_own_instruction(name):
         assert own.mean() > other.mean() and (own > other).mean() > 0.6, (split, own.mean(), other.mean())
 
 
+def test_codes_kept_in_the_plan_cache_read_back_bit_for_bit(tmp_path, monkeypatch):
+    _extra("wordllama")
+    from goalmap.core import fit_cache
+
+    enc = encoders.load_encoder("wordllama")
+    sentences = ["go to the cyan one, kept on disk", "the magenta target, kept on disk"]
+    monkeypatch.setenv(fit_cache.PLAN_CACHE_ENV, str(tmp_path))
+    monkeypatch.setitem(encoders._MEMO, "wordllama", {})
+    first = encoders.encode_cached(enc, sentences)
+    assert len(list((tmp_path / "sentence-codes" / "wordllama").glob("*.npy"))) == 2
+    monkeypatch.setitem(encoders._MEMO, "wordllama", {})  # as a later process: nothing encoded in memory
+    monkeypatch.setattr(enc, "encode", lambda s: pytest.fail(f"encoded again: {s}"))
+    again = encoders.encode_cached(enc, sentences)
+    assert again.dtype == first.dtype and np.array_equal(again, first)
+
+    class Mine:  # a user's own encoder is never kept: its code is not the library's
+        name, dim = "mine", 3
+
+        def encode(self, s):
+            return np.ones((len(s), 3), np.float32) / np.sqrt(3)
+
+    encoders.encode_cached(Mine(), ["a sentence"])
+    assert not (tmp_path / "sentence-codes" / "mine").exists()
+
+
 def test_encoding_is_cached_and_checked():
     _extra("wordllama")
     enc = encoders.load_encoder("wordllama")

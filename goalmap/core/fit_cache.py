@@ -32,9 +32,9 @@ The cache is off unless a sweep turns it on with :func:`using`; the runner
 does so with a folder inside its results folder (``<results>/.fit-cache``,
 never read as results). The environment variable ``GOALMAP_PLAN_CACHE``
 (:data:`PLAN_CACHE_ENV`) names a folder that keeps :func:`arrays` (the
-demonstrators' plans) outside a sweep too, for every process that sees it:
-the test suite and the notebooks then plan each Reacher instruction once,
-not once per process. Nothing here changes a result: a hit returns what
+demonstrators' plans) for every process that sees it, inside a sweep or
+not: the test suite, the notebooks and their sweeps then plan each Reacher
+instruction once, not once per process or per sweep. Nothing here changes a result: a hit returns what
 the fit would have returned, bit for bit (``tests/test_fit_cache.py``).
 """
 
@@ -52,7 +52,7 @@ import numpy as np
 from goalmap.core.io import sha256_file, torch_load_state, torch_save_atomic, write_bytes_atomic, write_json_atomic
 from goalmap.core.version import code_hash
 
-__all__ = ["PLAN_CACHE_ENV", "active", "arrays", "digest", "encoder_fit", "point", "using"]
+__all__ = ["PLAN_CACHE_ENV", "active", "arrays", "digest", "encoder_fit", "entry_key", "plan_folder", "point", "using"]
 
 _ACTIVE: Path | None = None
 STATS = {"hits": 0, "misses": 0}
@@ -84,6 +84,11 @@ def digest(*arrays) -> str:
         h.update(f"{a.dtype.str}{a.shape}".encode())
         h.update(a.tobytes())
     return h.hexdigest()
+
+
+def entry_key(kind: str, fields: dict) -> str:
+    """The key of an entry of ``kind`` made from ``fields`` (JSON-ready) by this version of the library."""
+    return _key(kind, fields)
 
 
 def _key(kind: str, fields: dict) -> str:
@@ -162,18 +167,24 @@ def point(fields: dict, compute):
                   lambda value: write_json_atomic(path, value, allow_nan=False))
 
 
-#: The environment variable naming a folder where :func:`arrays` keeps its entries when no sweep's cache is on.
+#: The environment variable naming a folder where :func:`arrays` keeps its entries, inside a sweep and outside.
 PLAN_CACHE_ENV = "GOALMAP_PLAN_CACHE"
+
+
+def plan_folder() -> Path | None:
+    """The folder named by :data:`PLAN_CACHE_ENV`, or ``None`` when it is not set."""
+    import os
+
+    return Path(os.environ[PLAN_CACHE_ENV]) if os.environ.get(PLAN_CACHE_ENV) else None
 
 
 def arrays(kind: str, fields: dict, compute):
     """``compute()`` (a tuple of arrays), or the cached arrays of the same ``kind`` and ``fields``.
 
-    In the sweep's cache (:func:`using`), else in the folder named by :data:`PLAN_CACHE_ENV`, else none."""
-    import os
-
-    root = _ACTIVE if _ACTIVE is not None else (Path(os.environ[PLAN_CACHE_ENV])
-                                                 if os.environ.get(PLAN_CACHE_ENV) else None)
+    In the folder named by :data:`PLAN_CACHE_ENV` when it is set (so that a sweep reads the plans that the
+    processes before it made, and leaves its own to the ones after), else in the sweep's cache
+    (:func:`using`), else none."""
+    root = plan_folder() or _ACTIVE
     if root is None:
         return compute()
     path = root / kind / f"{_key(kind, fields)}.npz"

@@ -213,9 +213,57 @@ def load_encoder(name: str = "minilm") -> SentenceEncoder:
     return _LOADED[name]
 
 
+def _stored_path(encoder: SentenceEncoder, sentence: str) -> Path | None:
+    from goalmap.core import fit_cache
+
+    folder = fit_cache.plan_folder()
+    if folder is None or type(encoder) not in ENCODERS.values():  # the library's own encoders only
+        return None
+    key = fit_cache.entry_key("sentence-code", {"encoder": encoder.name, "dim": int(encoder.dim), "sentence": sentence})
+    return folder / "sentence-codes" / encoder.name / f"{key}.npy"
+
+
+def _stored(encoder: SentenceEncoder, sentences: list[str]) -> dict[str, np.ndarray]:
+    """The codes of ``sentences`` that earlier processes kept (in the folder of ``GOALMAP_PLAN_CACHE``)."""
+    out = {}
+    for s in sentences:
+        path = _stored_path(encoder, s)
+        if path is None:
+            return out
+        try:
+            code = np.load(path, allow_pickle=False)
+        except (OSError, ValueError):
+            continue
+        if code.dtype == np.float32 and code.shape == (encoder.dim,) and np.all(np.isfinite(code)):
+            out[s] = code
+    return out
+
+
+def _keep(encoder: SentenceEncoder, codes: dict[str, np.ndarray]) -> None:
+    """Keep ``codes`` for later processes (each file written whole, then moved into place; a cache, so no
+    fsync: a file that does not read back is encoded again)."""
+    import io
+    import os
+
+    for s, code in codes.items():
+        path = _stored_path(encoder, s)
+        if path is None:
+            return
+        path.parent.mkdir(parents=True, exist_ok=True)
+        buf = io.BytesIO()
+        np.save(buf, np.ascontiguousarray(code, dtype=np.float32), allow_pickle=False)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        tmp.write_bytes(buf.getvalue())
+        os.replace(tmp, path)
+
+
 def encode_cached(encoder: SentenceEncoder, sentences) -> np.ndarray:
     """``encoder.encode(sentences)``, each sentence encoded once per process and kept (by encoder name).
 
+    With ``GOALMAP_PLAN_CACHE`` set (:data:`goalmap.core.fit_cache.PLAN_CACHE_ENV`), each sentence's code
+    of one of the library's encoders is also kept in that folder, per encoder and version of the library,
+    and read back by later processes instead of encoded again: the same bits, since every sentence is
+    encoded on its own.
     Returns a new ``(n, dim)`` float32 array.
     """
     if not isinstance(encoder, SentenceEncoder):
@@ -224,11 +272,15 @@ def encode_cached(encoder: SentenceEncoder, sentences) -> np.ndarray:
     memo = _MEMO.setdefault(encoder.name, {})
     todo = list(dict.fromkeys(s for s in sentences if s not in memo))
     if todo:
+        memo.update(_stored(encoder, todo))
+        todo = [s for s in todo if s not in memo]
+    if todo:
         codes = np.asarray(encoder.encode(todo), dtype=np.float32)
         if codes.shape != (len(todo), encoder.dim) or not np.all(np.isfinite(codes)):
             raise ValueError(f"encoder {encoder.name!r} must return finite codes of shape ({len(todo)}, "
                              f"{encoder.dim}), got {codes.shape}")
         memo.update(zip(todo, codes))
+        _keep(encoder, dict(zip(todo, codes)))
     if not sentences:
         return np.zeros((0, encoder.dim), np.float32)
     return np.stack([memo[s] for s in sentences]).astype(np.float32, copy=True)
