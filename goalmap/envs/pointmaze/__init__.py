@@ -46,7 +46,7 @@ least the ball's radius from every wall), ``start_noise`` (default 0).
 Success is the benchmark's own radius, 0.45 m (cells are 1 m); 0.2 m is
 reported beside it (:attr:`goalmap.Task.strict_threshold`). GEP draws its goals
 uniformly where the ball can be, never inside a wall. Needs the
-``[robotics]`` extra (``pip install 'goalmap[robotics]'``); importing this
+``[robotics]`` extra (``pip install -e '.[robotics]' in a clone of goalmap``); importing this
 module registers nothing: :func:`register` does, and ``make_task`` calls it
 when a PointMaze task is first asked for.
 """
@@ -64,7 +64,7 @@ try:
         import gymnasium_robotics
         from gymnasium_robotics.envs.maze import maps
 except ImportError as exc:  # pragma: no cover - the extra is installed where the tests run
-    raise ImportError("the PointMaze arenas need Gymnasium-Robotics: pip install 'goalmap[robotics]'") from exc
+    raise ImportError("the PointMaze arenas need Gymnasium-Robotics: pip install -e '.[robotics]' in a clone of goalmap") from exc
 import gymnasium as gym
 
 from goalmap.envs.base import DemoConfig, Environment, get_environment, register_environment
