@@ -64,7 +64,8 @@ try:
         import gymnasium_robotics
         from gymnasium_robotics.envs.maze import maps
 except ImportError as exc:  # pragma: no cover - the extra is installed where the tests run
-    raise ImportError("the PointMaze arenas need Gymnasium-Robotics: pip install -e '.[robotics]' in a clone of goalmap") from exc
+    raise ImportError("the PointMaze arenas need Gymnasium-Robotics: "
+                      "pip install -e '.[robotics]' in a clone of goalmap") from exc
 import gymnasium as gym
 
 from goalmap.envs.base import DemoConfig, Environment, get_environment, register_environment
