@@ -109,6 +109,23 @@ def test_reward_goal_task(tasks):
                                rtol=1e-6)
 
 
+def test_the_benchmark_reward_is_pointmazes_exp_of_minus_the_distance(tasks):
+    # reward="benchmark": Gymnasium-Robotics' PointMaze_*Dense-v3, exp(-||achieved - desired goal||) each
+    # step, neither scaled by the horizon nor charged for an early end
+    task = tasks["masspoint-goal"]
+    demos = task.demonstrate(1, seed=2)
+    for row in range(len(demos)):
+        pos, rewards, _ = _replay(task, demos, row, reward="benchmark")
+        _, tgt = task.instruction_points([demos.instruction_indices[row]])
+        np.testing.assert_allclose(rewards, np.exp(-np.linalg.norm(pos[1:].astype(np.float64) - tgt, axis=1)),
+                                   rtol=1e-6)
+    config = ppo.PPOConfig(reward="benchmark")
+    assert config.to_dict()["reward"] == "benchmark" and ppo.PPOConfig.from_dict(config.to_dict()) == config
+    assert "reward" not in ppo.PPOConfig().to_dict()  # the default is not recorded: earlier runs keep their ids
+    with pytest.raises(ValueError, match="reward"):
+        ppo.PPOConfig(reward="sparse")
+
+
 @pytest.mark.parametrize("remaining_route", [True, False])
 def test_reward_trajectory_task_switches_after_the_waypoint(tasks, remaining_route):
     task = tasks["masspoint-traj"]

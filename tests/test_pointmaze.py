@@ -64,6 +64,9 @@ def test_the_tasks_build_with_the_benchmarks_settings(tasks, name):
     scores = np.array([0.1, 0.3, 0.5])
     assert task.success(scores).tolist() == [True, True, False]
     assert task.success(scores, task.strict_threshold).tolist() == [True, False, False]
+    from goalmap.baselines.ppo import PPOConfig
+
+    assert PPOConfig.for_task(task).reward == "benchmark"  # PPO learns from PointMaze's own dense reward
 
 
 def test_rollouts_are_positions_and_the_batched_one_is_the_plain_loop(tasks):

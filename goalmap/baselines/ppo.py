@@ -125,11 +125,13 @@ class Normalization:
 def _make_model(task: Task, config: PPOConfig, seed, code_dim: int):
     def make():
         return InstructionEnv(task, code_dim=code_dim, charge_remaining=config.charge_remaining,
-                              scale_by_horizon=config.scale_by_horizon, remaining_route=config.remaining_route)
+                              scale_by_horizon=config.scale_by_horizon, remaining_route=config.remaining_route,
+                              reward=config.reward)
 
     if fast_stepping() and batched(task):  # DummyVecEnv's environments, bit for bit, stepped as one (vec_env)
         venv = InstructionVecEnv(task, config.n_envs, code_dim=code_dim, charge_remaining=config.charge_remaining,
-                                 scale_by_horizon=config.scale_by_horizon, remaining_route=config.remaining_route)
+                                 scale_by_horizon=config.scale_by_horizon, remaining_route=config.remaining_route,
+                                 reward=config.reward)
     else:
         venv = DummyVecEnv([make for _ in range(config.n_envs)])
     if config.normalize_obs or config.normalize_reward:

@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-from goalmap.baselines.wrapper import check_task
+from goalmap.baselines.wrapper import REWARDS, check_task
 from goalmap.core.checks import check_int, check_positive_int
 from goalmap.tasks import Task
 
@@ -72,6 +72,10 @@ class PPOConfig:
     """Trajectory tasks: the reward counts the route left via the waypoint (ours, see the wrapper)."""
     torch_threads: int = 1
     """Torch CPU threads while training (ours: one was measured faster than two, see the benchmark)."""
+    reward: str = "dense"
+    """The reward (:data:`goalmap.baselines.wrapper.REWARDS`): ours (``"dense"``), or ``"benchmark"`` on an arena
+    that comes from a benchmark with a dense reward of its own (PointMaze's, Gymnasium-Robotics). Recorded only
+    where it is not ``"dense"``, so that the runs made before the field existed keep their ids."""
 
     def __post_init__(self):
         for name in ("n_steps", "batch_size", "n_epochs", "n_envs", "torch_threads"):
@@ -83,6 +87,8 @@ class PPOConfig:
         if not 0 < self.gamma <= 1 or not 0 <= self.gae_lambda <= 1:
             raise ValueError(f"gamma must lie in (0, 1] and gae_lambda in [0, 1], got {self.gamma}, {self.gae_lambda}")
         object.__setattr__(self, "net_arch", tuple(int(h) for h in self.net_arch))
+        if self.reward not in REWARDS:
+            raise ValueError(f"reward must be one of {REWARDS}, got {self.reward!r}")
 
     @classmethod
     def for_task(cls, task: Task) -> "PPOConfig":
@@ -96,6 +102,8 @@ class PPOConfig:
         """A JSON-ready dict."""
         d = asdict(self)
         d["net_arch"] = list(self.net_arch)
+        if d["reward"] == "dense":  # the default, recorded only where it is not (the runs before it keep their ids)
+            del d["reward"]
         return d
 
     @classmethod

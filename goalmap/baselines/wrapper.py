@@ -99,9 +99,10 @@ def observation_dim(task: Task, code_dim: int | None = None) -> int:
     return task.controller_dim + code_slot(task, code_dim) + 1
 
 
-#: The rewards :class:`InstructionEnv` can give (ours): the dense distance to the current target, or the
-#: task's metric at the end with potential-based shaping.
-REWARDS = ("dense", "metric")
+#: The rewards :class:`InstructionEnv` can give: the dense distance to the current target (ours), the
+#: task's metric at the end with potential-based shaping (ours), or ``exp(-distance)``, the dense reward of
+#: Gymnasium-Robotics' ``PointMaze_*Dense`` (the benchmark's own, for an arena that comes from it).
+REWARDS = ("dense", "metric", "benchmark")
 
 
 class EpisodeReward:
@@ -111,7 +112,10 @@ class EpisodeReward:
     charge for an early end, as the env's switches say). ``metric``: every step
     ``gamma * Phi(s') - Phi(s)``, ``Phi(s) = -(route left) / T`` and ``Phi = 0``
     once the episode has ended, and the last step also ``-score``, the task's
-    metric on the episode's trajectory. :class:`InstructionEnv` and the batched
+    metric on the episode's trajectory. ``benchmark``: ``exp(-d)``, ``d`` the
+    distance to the current target (with the route left on a trajectory task,
+    as the env's switch says), neither scaled nor charged: the dense reward of
+    Gymnasium-Robotics' PointMaze, ``exp(-||achieved - desired goal||)``. :class:`InstructionEnv` and the batched
     :class:`~goalmap.baselines.vec_env.InstructionVecEnv` both step one of these per
     episode, so their rewards are the same numbers.
     """
@@ -139,12 +143,14 @@ class EpisodeReward:
         e = self.env
         c = e._way[self.k] if e._is_traj and not self.passed else e._tgt[self.k]
         dist = math.hypot(float(pos[0]) - c[0], float(pos[1]) - c[1])
-        if e.reward_kind == "dense":
+        if e.reward_kind in ("dense", "benchmark"):
             to_go = dist
             if e._is_traj and not self.passed:
                 if e.remaining_route:
                     to_go += e._leg[self.k]  # the route left: via the waypoint to the target
                 self.passed = dist <= e._r_touch
+            if e.reward_kind == "benchmark":
+                return math.exp(-to_go), dist, self.passed
             reward = -to_go * e.scale
             if ended and e.charge_remaining:
                 reward *= e._T - t + 1  # as if it stayed there until T (the padded trajectory)
@@ -218,7 +224,7 @@ class InstructionEnv(gym.Env):
     | `charge_remaining` | `True` | charge an early end for the rest of the horizon |
     | `scale_by_horizon` | `True` | divide the reward by `T` |
     | `remaining_route` | `True` | add `||waypoint - target||` before the waypoint is passed |
-    | `reward` | `"dense"` | `"dense"` (above) or `"metric"`: minus the task's metric at the end, plus potential-based shaping |
+    | `reward` | `"dense"` | `"dense"` (above), `"metric"`: minus the task's metric at the end, plus potential-based shaping, or `"benchmark"`: PointMaze's `exp(-distance)` |
     | `gamma` | `0.99` | the learner's discount, for the shaping of `reward="metric"` |
     """
 

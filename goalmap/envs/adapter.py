@@ -23,8 +23,9 @@ Optional: ``sample_goals(rng, n)`` (GEP's goals where the agent can be),
 ``draw(ax, cfg)`` (walls), ``alt_action(a)`` (experiment E3's new action
 space; without it the arena has none), ``budgets``, ``budget_scale``,
 ``strict_threshold`` (reported beside the success threshold),
-``demonstrator_draws`` (a demonstrator that varies by draws of its own) and
-``title`` (of the Gymnasium ids). Register the record with
+``demonstrator_draws`` (a demonstrator that varies by draws of its own),
+``title`` (of the Gymnasium ids) and ``ppo`` (``PPOConfig`` fields for the
+arena: ``{"reward": "benchmark"}`` for a benchmark's own dense reward). Register the record with
 :func:`~goalmap.envs.register_environment`; :mod:`goalmap.envs.pointmaze` is
 one made so.
 """
@@ -73,7 +74,7 @@ def from_gymnasium(name: str, make: Callable, *, targets, max_steps: int, succes
                    budget_scale: int = 1, obs_scale: float = 1.0, r_touch: float = 0.05, reset_seed: int = 0,
                    description: str = "", demonstrator_settings: dict | None = None, free: Callable | None = None,
                    strict_threshold: float | None = None, demonstrator_draws: bool = False,
-                   title: str | None = None) -> Environment:
+                   title: str | None = None, ppo: dict | None = None) -> Environment:
     """The record of an arena made from the Gymnasium environments ``make()`` builds (see the module docstring).
 
     Its Gymnasium ids are ``goalmap/<Title>Goal-v0`` (and ``...Traj-v0`` when ``waypoints`` are given); ``title``
@@ -178,5 +179,5 @@ def from_gymnasium(name: str, make: Callable, *, targets, max_steps: int, succes
         demonstrator_settings=dict(demonstrator_settings or {}), description=description,
         position=position, bounds=(low, high), sample_goals=sample_goals, budget_scale=budget_scale,
         strict_threshold=None if strict_threshold is None else float(strict_threshold),
-        demonstrator_draws=bool(demonstrator_draws),
+        demonstrator_draws=bool(demonstrator_draws), ppo=dict(ppo or {}),
     )

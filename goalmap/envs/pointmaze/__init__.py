@@ -172,6 +172,7 @@ def _record(layout: MazeLayout) -> Environment:
         demo_config=DemoConfig(action_noise=0.1, waypoint_jitter=0.0, target_jitter=0.0, switch_radius=0.0),
         demonstrator_settings=settings(MAZE_HUMAN_CONFIG, MAZE_GAINS), obs_scale=layout.obs_scale,
         budget_scale=layout.budget_scale, r_touch=STRICT_RADIUS, title=layout.title,
+        ppo={"reward": "benchmark"},  # the benchmark's own dense reward (PointMaze_*Dense-v3): exp(-distance)
         description=f"Gymnasium-Robotics' {layout.benchmark} (a force-driven ball in a maze)",
     )
 
