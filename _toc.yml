@@ -19,6 +19,7 @@ parts:
       - file: notebooks/08_action_swap
       - file: notebooks/09_noise_ablation
       - file: notebooks/10_language
+      - file: notebooks/11_maze
       - file: book/reproduction
   - caption: Back matter
     chapters:

@@ -198,3 +198,33 @@ def test_the_library_imports_without_gymnasium_robotics():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=240)
     assert out.returncode == 0, out.stderr
     assert "refused: the PointMaze arenas need Gymnasium-Robotics: pip install 'goalmap[robotics]'" in out.stdout
+
+
+# -- Experiment M1 ---------------------------------------------------------------------------------
+def test_m1_runs_experiment_1s_protocol_on_the_maze_and_reads_both_radii(tasks, tmp_path):
+    from goalmap.experiments import execute, plan_runs
+    from goalmap.experiments.catalog import maze as m1
+
+    runs = plan_runs("maze", "quick")
+    assert {(r.task, r.method) for r in runs} == {("pointmaze-goal", m) for m in ("ours", "ppo", "bc")}
+    assert len(plan_runs("maze", "full")) == 2 * 3 * 5  # both tasks, three methods, five seeds
+    (ours,) = [r for r in runs if r.method == "ours" and r.seed == 0]
+    assert ours.config["grid"] == [600, 1200]  # the maze's own steps: not scaled by its budget_scale
+    (ppo,) = plan_runs("maze", "full", tasks=["pointmaze-goal"], methods=["ppo"], seeds=[0])
+    assert ppo.settings["ppo"]["reward"] == "benchmark"  # PointMaze's own dense reward, recorded
+    curve = execute(ours)
+    assert [p["steps"] for p in curve] == [600, 1200] and all("oracle_success" in p for p in curve)
+    again = execute(ours)
+    assert again == curve  # seeded: bit for bit
+    record = {"task": ours.task, "method": "ours", "seed": 0, "curve": curve}
+    rows = m1.maze_table([record])
+    for row, point in zip(rows, curve):
+        strict = np.mean(np.array(point["scores"]) <= tasks["pointmaze-goal"].strict_threshold)
+        assert row["strict"] == strict <= row["success"] == point["success"]
+        assert row["oracle_success"] == point["oracle_success"]
+    numbers = m1.page_numbers(rows)
+    assert numbers["m1-pointmaze-goal-ours-success"] == f"{curve[-1]['success']:.0%}"
+    assert numbers["m1-pointmaze-traj-ours-success"] == "n/a"  # no run of it given
+    assert "| `pointmaze-goal` | ours | 1,200 |" in m1.maze_markdown(rows)
+    with pytest.raises(ValueError, match="method"):
+        m1.run_maze("pointmaze-goal", "sac", 0, "quick", m1.MAZE.config("quick"))

@@ -10,6 +10,7 @@ from goalmap.experiments.catalog import (
     definitions,  # noqa: F401  (registers the paper's four experiments)
     demo_efficiency,  # noqa: F401  (registers D1, ours)
     language,  # noqa: F401  (registers L1, ours)
+    maze,  # noqa: F401  (registers M1, ours)
     other_layout,  # noqa: F401  (registers T2, ours)
     ppo_tuning,  # noqa: F401  (registers P1, ours)
     trajectory_goals,  # noqa: F401  (registers T1, ours)
