@@ -228,3 +228,7 @@ def test_m1_runs_experiment_1s_protocol_on_the_maze_and_reads_both_radii(tasks, 
     assert "| `pointmaze-goal` | ours | 1,200 |" in m1.maze_markdown(rows)
     with pytest.raises(ValueError, match="method"):
         m1.run_maze("pointmaze-goal", "sac", 0, "quick", m1.MAZE.config("quick"))
+    from goalmap.report import report
+
+    table = report.steps_markdown(tmp_path, "maze")  # the report's extension table, before any full run
+    assert table.count("not yet measured (0 of 5 runs)") == 6 and "pointmaze-traj" in table

@@ -36,8 +36,9 @@ from goalmap.report.claims import (  # noqa: F401  (the claims' names, re-export
 
 # -- loading ------------------------------------------------------------------------------
 
-def load_full_results(results_dir) -> tuple[dict, dict]:
-    """The full-profile results present in ``results_dir``, by experiment, and what is missing.
+def load_full_results(results_dir, experiments=None) -> tuple[dict, dict]:
+    """The full-profile results present in ``results_dir``, by experiment (``experiments``, default those of
+    the report), and what is missing.
 
     Returns ``(records, missing)``: ``records[experiment]`` lists the records
     of every (task, method) whose planned runs are all present;
@@ -45,7 +46,7 @@ def load_full_results(results_dir) -> tuple[dict, dict]:
     others.
     """
     records, missing = {}, {}
-    for name in experiment_names(report=True):
+    for name in experiments or experiment_names(report=True):
         records[name], missing[name] = [], []
         for key, runs in group_runs(plan_runs(name, "full")).items():
             good = []
@@ -131,8 +132,9 @@ def checks_markdown(results_dir, number: int, verdicts_: list | None = None) -> 
     return markdown_table(["task", "part", "outcome", "axis", "numbers (mean [95% interval], success rate)"], rows)
 
 
-def steps_data(results_dir) -> list[dict]:
-    """Steps to the threshold of every planned (experiment, task, method) of the full profile.
+def steps_data(results_dir, experiments=None) -> list[dict]:
+    """Steps to the threshold of every planned (experiment, task, method) of the full profile (of
+    ``experiments``, default those of the report).
 
     One dict per row: ``experiment``, ``task``, ``method``, ``steps`` (the
     first budget from which the mean score over seeds stays at or below the
@@ -141,10 +143,11 @@ def steps_data(results_dir) -> list[dict]:
     ``runs`` / ``planned`` (results present of those planned; ``steps``,
     ``budget`` and ``final`` are ``None`` unless all are present).
     """
-    records, missing = load_full_results(Path(results_dir))
+    experiments = list(experiments or experiment_names(report=True))
+    records, missing = load_full_results(Path(results_dir), experiments)
     thr = thresholds()
     out = []
-    for exp in experiment_names(report=True):
+    for exp in experiments:
         curves = mean_curves(records[exp])
         absent = {(t, m): (p, n) for t, m, p, n in missing[exp]}
         for task in get_experiment(exp).task_names():
@@ -171,7 +174,7 @@ def steps_markdown(results_dir, experiment: str, data: list | None = None) -> st
     reached" gives the largest budget and the final mean score instead.
     """
     exp = get_experiment(experiment)
-    rows_by = {(r["task"], r["method"]): r for r in (data or steps_data(results_dir))
+    rows_by = {(r["task"], r["method"]): r for r in (data or steps_data(results_dir, [experiment]))
                if r["experiment"] == experiment}
     methods = exp.methods
     rows = []
