@@ -28,8 +28,9 @@ notebooks: $(STAMP)
 
 # The whole suite: unit tests, slow learning tests, and every notebook run by nbval
 # on the quick profile, one worker process per core (the cells of a notebook stay on one worker, in order).
+# GOALMAP_JOBS=1: a chapter's sweep runs in its own process, since pytest's workers already fill the cores.
 test: notebooks browser
-	GOALMAP_PROFILE=quick $(BIN)/python -m pytest $(HEAVY_FIRST) notebooks/*.ipynb tests --nbval-lax \
+	GOALMAP_PROFILE=quick GOALMAP_JOBS=$${GOALMAP_JOBS:-1} $(BIN)/python -m pytest $(HEAVY_FIRST) notebooks/*.ipynb tests --nbval-lax \
 		-p no:cacheprovider -n auto --dist loadgroup --no-loadscope-reorder --durations=40
 
 # The longest chapters first (each runs whole on one worker), so that the short tests fill the cores at the end
@@ -42,9 +43,10 @@ test-fast: $(STAMP)
 	$(BIN)/python -m pytest tests -m "not slow" -p no:cacheprovider
 
 # Build the book, executing every notebook (profile from GOALMAP_PROFILE, default full): first the
-# chapters not yet executed for these inputs, one per core (book/_ext/executed.py), then the build.
+# chapters not yet executed for these inputs, one per core (book/_ext/executed.py; each chapter's sweeps in
+# its own process, GOALMAP_JOBS=1), then the build.
 book: $(STAMP)
-	mkdir -p _build && $(BIN)/python book/_ext/executed.py 2>&1 | tee _build/execute.log
+	mkdir -p _build && GOALMAP_JOBS=$${GOALMAP_JOBS:-1} $(BIN)/python book/_ext/executed.py 2>&1 | tee _build/execute.log
 	$(BIN)/jupyter-book build . -W --keep-going 2>&1 | tee _build/book.log
 	@echo "HTML in _build/html/index.html"
 

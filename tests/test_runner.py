@@ -345,3 +345,19 @@ def test_every_planned_run_records_the_variant_settings_it_runs_with():
     noise = {r.method: r.settings["exploration"]["noise"] for r in plan_runs("noise-ablation", "full", seeds=[0],
                                                                             tasks=["masspoint-goal"])}
     assert noise == {"ours-sigma0.01": 0.01, "ours-sigma0.1": 0.1, "ours-sigma0.5": 0.5}
+
+
+def test_goalmap_jobs_sets_the_runs_at_a_time_of_a_sweep_not_told(monkeypatch, tmp_path):
+    from goalmap.experiments.backends import JOBS_ENV, InlineBackend, default_jobs, make_backend
+
+    monkeypatch.delenv(JOBS_ENV, raising=False)
+    assert default_jobs() == (os.cpu_count() or 1)
+    monkeypatch.setenv(JOBS_ENV, "1")  # as the test suite runs: its workers already fill the cores
+    assert isinstance(make_backend("local", None, tmp_path), InlineBackend)
+    monkeypatch.setenv(JOBS_ENV, "3")
+    backend = make_backend("local", 1, tmp_path)  # told: as told
+    assert isinstance(backend, InlineBackend) and default_jobs() == 3
+    for bad in ("0", "-2", "two", "1.5"):
+        monkeypatch.setenv(JOBS_ENV, bad)
+        with pytest.raises(ValueError, match=JOBS_ENV):
+            make_backend("local", None, tmp_path)

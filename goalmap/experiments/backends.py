@@ -38,7 +38,7 @@ from typing import Callable
 from goalmap.core import timing
 from goalmap.core.plugins import import_modules, registering_modules
 
-__all__ = ["BACKENDS", "InlineBackend", "PoolBackend", "RayBackend", "make_backend", "record_run"]
+__all__ = ["BACKENDS", "JOBS_ENV", "InlineBackend", "PoolBackend", "RayBackend", "default_jobs", "make_backend", "record_run"]
 
 #: The backends a sweep can run on (the command line's ``--backend``).
 BACKENDS = ("local", "ray")
@@ -300,6 +300,25 @@ class RayBackend:
             self._ray.shutdown()
 
 
+#: The environment variable that sets how many runs a sweep executes at once when it is not told
+#: (default: one per core). The test suite sets it to 1: its own workers already fill the cores.
+JOBS_ENV = "GOALMAP_JOBS"
+
+
+def default_jobs() -> int:
+    """Runs at a time when a sweep is not told: :data:`JOBS_ENV` if set, else one per core."""
+    raw = os.environ.get(JOBS_ENV, "").strip()
+    if not raw:
+        return os.cpu_count() or 1
+    try:
+        jobs = int(raw)
+    except ValueError:
+        jobs = 0
+    if jobs < 1:
+        raise ValueError(f"${JOBS_ENV} must be a positive whole number, got {raw!r}")
+    return jobs
+
+
 def make_backend(backend: str, jobs: int | None, cache_dir, *, address=None, cpus_per_run: int = 1,
                  max_retries: int = 3, start_method: str | None = None):
     """The backend named ``backend`` (one of :data:`BACKENDS`)."""
@@ -309,5 +328,5 @@ def make_backend(backend: str, jobs: int | None, cache_dir, *, address=None, cpu
         return RayBackend(jobs, cache_dir, address=address, cpus_per_run=cpus_per_run, max_retries=max_retries)
     if address is not None:
         raise ValueError("address is for backend 'ray' only")
-    jobs = jobs or os.cpu_count() or 1
+    jobs = jobs or default_jobs()
     return InlineBackend(cache_dir) if jobs == 1 else PoolBackend(jobs, cache_dir, start_method=start_method)
