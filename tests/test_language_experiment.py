@@ -16,9 +16,11 @@ from goalmap.experiments.catalog.language import (
     LanguageConfig,
     english_task,
     evaluate_splits,
+    committed_reading_rates,
     pick_encoder,
     reading_rates,
     run_language,
+    write_reading_rates,
 )
 from goalmap.experiments.catalog.language_results import split_table
 from goalmap.language import EnglishInstructions, encoders
@@ -46,6 +48,28 @@ def test_pick_encoder_takes_an_encoder_only_where_it_reads_better_on_every_task(
         pick_encoder(_rates({("a", "x"): 0.6}))
 
 
+def test_the_committed_reading_rates_are_todays_code_s_and_round_trip(tmp_path):
+    # chapter 10 reads the committed rates: a seed of them is what today's code computes
+    kept = committed_reading_rates(per_seed=True)
+    assert {(r["task"], r["encoder"]) for r in kept} >= {(t, "minilm") for t in QUICK_TASKS}
+    assert sorted({r["seed"] for r in kept}) == [0, 1, 2, 3, 4]
+    again = reading_rates(["masspoint-goal"], encoders=("minilm",), seeds=[0], per_seed=True)
+    assert again == [r for r in kept if (r["task"], r["encoder"], r["seed"]) == ("masspoint-goal", "minilm", 0)]
+    assert committed_reading_rates() == mean_reading_rates(kept)
+    # written and read back: the per-seed rows exactly, averaged as reading_rates averages them
+    path = write_reading_rates(tmp_path, ["masspoint-goal"], encoders=("minilm",), seeds=[0, 1])
+    assert committed_reading_rates(tmp_path, per_seed=True) == reading_rates(
+        ["masspoint-goal"], encoders=("minilm",), seeds=[0, 1], per_seed=True)
+    assert committed_reading_rates(tmp_path) == reading_rates(["masspoint-goal"], encoders=("minilm",), seeds=[0, 1])
+    assert json.loads(path.read_text())["provenance"]["git_commit"]
+    path.write_text(json.dumps({"format": "something else", "rows": []}))
+    with pytest.raises(ValueError, match="reading-rates file"):
+        committed_reading_rates(tmp_path)
+    path.unlink()
+    with pytest.raises(FileNotFoundError, match="make reading-rates"):
+        committed_reading_rates(tmp_path)
+
+
 def test_reading_rates_read_every_held_out_split_and_the_training_sentences_right():
     rows = reading_rates(["masspoint-goal"], encoders=("minilm",), seeds=[0])
     by_split = {r["split"]: r for r in rows}
@@ -61,11 +85,11 @@ def test_reading_rates_read_every_held_out_split_and_the_training_sentences_righ
 
 @pytest.mark.slow
 def test_l1_runs_the_encoder_its_rule_picks():
-    # the rule on every task's reading rates (both encoders, 5 seeds, about 100 s) is applied and asserted
+    # the rule on every task's committed reading rates (both encoders, 5 seeds) is applied and asserted
     # where chapter 10 shows it, which nbval runs; here, that the experiment runs the configured encoder
     assert get_experiment("language").config("full").encoder == LanguageConfig().encoder
     assert get_experiment("language").config("quick").encoder == LanguageConfig().encoder
-    assert "rates = l1.reading_rates()" in _chapter_source()
+    assert "rates = l1.committed_reading_rates()" in _chapter_source()
     assert "assert picked == l1.LanguageConfig().encoder" in _chapter_source()
 
 

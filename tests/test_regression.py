@@ -1,6 +1,6 @@
 """The results do not drift: today's code gives the same curves as the code that made the references.
 
-- Every quick-profile run of the four experiments (96 runs) gives, bit for
+- Every quick-profile run of the four experiments (48 runs) gives, bit for
   bit, the curves of ``tests/data/quick_curves*.json`` made on this CPU model.
   The runs go to the book's cache of live quick results (``results_for``),
   which the experiment chapters then read instead of running them again.
@@ -9,10 +9,11 @@
   were made on this CPU model.
 
 Bit for bit holds on one CPU model: torch's and NumPy's kernels differ from
-one instruction set to another (on an AMD EPYC, 76 of the 96 quick runs
-differ from the Intel Xeon's references, some by a different pick of the
-follower), so each reference names the CPU it was made on and a test whose
-references were made on another CPU is skipped, saying so.
+one instruction set to another (on an AMD EPYC, 76 of the 96 runs of the
+quick profile, when it had two seeds, differ from the Intel Xeon's
+references, some by a different pick of the follower), so each reference
+names the CPU it was made on and a test whose references were made on
+another CPU is skipped, saying so.
 """
 
 import json

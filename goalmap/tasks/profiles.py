@@ -82,7 +82,7 @@ class Profile:
 
 PROFILES = {
     "quick": Profile(
-        name="quick", demos_per_instruction=3, random_controllers=64, seeds=(0, 1),
+        name="quick", demos_per_instruction=3, random_controllers=64, seeds=(0,),
         encoders={"gru-autoencoder": {"epochs": 15}}, distance={"batches_per_epoch": 25, "patience": 5},
         curve_points=8, bc_demos=(1, 2, 5),
         bc_tasks=("masspoint-goal", "reacher-goal", "masspoint-traj"),

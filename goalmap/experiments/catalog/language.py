@@ -51,6 +51,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -58,8 +59,9 @@ from goalmap.experiments.registry import Experiment, register_experiment
 from goalmap.tasks import make_task
 from goalmap.tasks.splits import evaluate_splits, nearest_instruction
 
-__all__ = ["ENCODER_CHOICES", "LANGUAGE", "METHODS", "QUICK_TASKS", "LanguageConfig", "english_task",
-           "evaluate_splits", "pick_encoder", "reading_markdown", "reading_rates", "run_language"]
+__all__ = ["ENCODER_CHOICES", "LANGUAGE", "METHODS", "QUICK_TASKS", "READING_FILE", "LanguageConfig",
+           "committed_reading_rates", "english_task", "evaluate_splits", "mean_reading_rates", "pick_encoder",
+           "reading_markdown", "reading_rates", "run_language", "write_reading_rates"]
 
 METHODS = ("ours-onehot", "ours-english", "ours-english-raw", "ours-english-grounded", "bc-onehot", "bc-english")
 #: The order splits are shown in.
@@ -87,32 +89,77 @@ class LanguageConfig:
 ENCODER_CHOICES = ("minilm", "minilm+wordllama")
 
 
-def reading_rates(task_names=None, *, encoders=ENCODER_CHOICES, seeds=range(5)) -> list[dict]:
+def reading_rates(task_names=None, *, encoders=ENCODER_CHOICES, seeds=range(5), per_seed: bool = False) -> list[dict]:
     """How often each encoder's codes are read as the right instruction, per task and split, before any run.
 
     For every task and seed, the English instruction set is built as L1 builds it (its sentences drawn from
     the seed, the instruction projection fitted on the training sentences only), and each held-out
     sentence's code is read as the instruction whose code lies nearest (``accuracy`` of
     :func:`evaluate_splits`). Needs no buffer, demonstration nor training. Rows: ``task``, ``encoder``,
-    ``split``, ``read`` (mean over ``seeds``), ``n`` (sentences per seed).
+    ``split``, ``read`` (mean over ``seeds``), ``n`` (sentences per seed); ``per_seed``: one row per seed
+    instead, with its ``seed`` (what :func:`write_reading_rates` keeps, :func:`mean_reading_rates` averages).
     """
     from goalmap.envs import task_names as all_tasks
 
     rows = []
     for name in task_names or all_tasks():
         for encoder in encoders:
-            rates: dict[str, list] = {}
             for seed in seeds:
                 task = english_task(name, seed, encoder)
-                for split in task.language.splits:
+                for split in sorted(task.language.splits, key=SPLIT_ORDER.index):
                     codes, idx = task.language.split_codes(split)
                     if len(idx):
-                        rates.setdefault(split, []).append((np.mean(nearest_instruction(task, codes) == idx),
-                                                            len(idx)))
-            for split in sorted(rates, key=SPLIT_ORDER.index):
-                rows.append({"task": name, "encoder": encoder, "split": split,
-                             "read": float(np.mean([r for r, _ in rates[split]])), "n": int(rates[split][0][1])})
-    return rows
+                        rows.append({"task": name, "encoder": encoder, "split": split, "seed": int(seed),
+                                     "read": float(np.mean(nearest_instruction(task, codes) == idx)),
+                                     "n": int(len(idx))})
+    return rows if per_seed else mean_reading_rates(rows)
+
+
+def mean_reading_rates(rows: list[dict]) -> list[dict]:
+    """Per-seed rows of :func:`reading_rates` averaged over their seeds (in the rows' order): one row per
+    (task, encoder, split), ``n`` the first seed's."""
+    groups: dict[tuple, list] = {}
+    for r in rows:
+        groups.setdefault((r["task"], r["encoder"], r["split"]), []).append(r)
+    return [{"task": t, "encoder": e, "split": s, "read": float(np.mean([r["read"] for r in g])), "n": g[0]["n"]}
+            for (t, e, s), g in groups.items()]
+
+
+#: Where :func:`write_reading_rates` keeps the reading rates of every task, encoder and seed (in ``results/``).
+READING_FILE = "language-reading.json"
+READING_FORMAT = "goalmap.language.reading-rates"
+
+
+def write_reading_rates(results_dir, task_names=None, *, encoders=ENCODER_CHOICES, seeds=range(5)) -> Path:
+    """Compute :func:`reading_rates` per seed (every task and :data:`ENCODER_CHOICES` unless told), and write them
+    with their provenance to ``results_dir/``:data:`READING_FILE` (atomically); return its path. Chapter 10
+    reads the file (:func:`committed_reading_rates`) instead of encoding every sentence of 5 seeds again."""
+    from goalmap.core.io import write_json_atomic
+    from goalmap.experiments.results import code_provenance, provenance
+
+    code_provenance()  # the code as it is now, before the minutes of encoding
+    rows = reading_rates(task_names, encoders=encoders, seeds=seeds, per_seed=True)
+    path = Path(results_dir) / READING_FILE
+    write_json_atomic(path, {"format": READING_FORMAT, "encoders": list(encoders),
+                             "seeds": [int(s) for s in seeds], "rows": rows, "provenance": provenance()})
+    return path
+
+
+def committed_reading_rates(results_dir=None, *, per_seed: bool = False) -> list[dict]:
+    """The reading rates :func:`write_reading_rates` kept in ``results_dir`` (default the project's
+    ``results/``), averaged over their seeds as :func:`reading_rates` gives them (``per_seed``: as kept)."""
+    from goalmap.experiments import PROJECT_ROOT
+
+    path = Path(results_dir if results_dir is not None else PROJECT_ROOT / "results") / READING_FILE
+    if not path.is_file():
+        raise FileNotFoundError(f"no reading rates at {path}: write them with make reading-rates")
+    data = json.loads(path.read_text())
+    if not isinstance(data, dict) or data.get("format") != READING_FORMAT or not isinstance(data.get("rows"), list):
+        raise ValueError(f"{path} is not a reading-rates file (format {READING_FORMAT!r})")
+    keys = {"task", "encoder", "split", "seed", "read", "n"}
+    if any(not isinstance(r, dict) or set(r) != keys for r in data["rows"]):
+        raise ValueError(f"{path}: every row must have the keys {sorted(keys)}")
+    return data["rows"] if per_seed else mean_reading_rates(data["rows"])
 
 
 def reading_markdown(rows: list[dict]) -> str:
@@ -268,3 +315,4 @@ LANGUAGE = register_experiment(Experiment(
     methods=METHODS, runner=run_language, chapter="notebooks/10_language", settings=language_settings,
     in_report=False, profile_tasks={"quick": QUICK_TASKS},
 ))
+
