@@ -11,7 +11,7 @@ export OMP_NUM_THREADS ?= 1
 # The demonstrators' plans, kept once for every process of a run (goalmap.core.fit_cache.PLAN_CACHE_ENV)
 export GOALMAP_PLAN_CACHE ?= $(CURDIR)/_build/plan-cache
 
-.PHONY: setup test test-fast book notebooks lab browser browse bench reading-rates clean
+.PHONY: setup test test-fast book notebooks lab browser browse bench language-rates clean
 
 setup: $(STAMP)
 
@@ -79,11 +79,13 @@ browse: browser
 bench: $(STAMP)
 	for b in benchmarks/*.py; do $(BIN)/python $$b; done
 
-# Chapter 10's reading rates (every task, both encoders, 5 seeds of sentences; no training), written to
-# results/language-reading.json: chapter 10 reads them instead of encoding every sentence again. From a
-# clean commit, as every committed result.
-reading-rates: $(STAMP)
+# Chapter 10's measurements of sentences alone (every task, 5 seeds of sentences; no training): the
+# encoders' reading rates (results/language-reading.json) and the refusal and relational rates
+# (results/language-understanding.json). Chapter 10 reads them instead of encoding every sentence again.
+# From a clean commit, as every committed result.
+language-rates: $(STAMP)
 	$(BIN)/python -c "from goalmap.experiments.catalog.language import write_reading_rates as w; print(w('results'))"
+	$(BIN)/python -c "from goalmap.experiments.catalog.understanding import write_rates as w; print(w('results'))"
 
 clean:
 	rm -rf _build notebooks/*.ipynb .jupyter_cache

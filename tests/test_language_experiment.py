@@ -14,9 +14,10 @@ from goalmap.experiments.catalog.language import (
     METHODS,
     QUICK_TASKS,
     LanguageConfig,
+    committed_reading_rates,
     english_task,
     evaluate_splits,
-    committed_reading_rates,
+    mean_reading_rates,
     pick_encoder,
     reading_rates,
     run_language,
@@ -63,11 +64,38 @@ def test_the_committed_reading_rates_are_todays_code_s_and_round_trip(tmp_path):
     assert committed_reading_rates(tmp_path) == reading_rates(["masspoint-goal"], encoders=("minilm",), seeds=[0, 1])
     assert json.loads(path.read_text())["provenance"]["git_commit"]
     path.write_text(json.dumps({"format": "something else", "rows": []}))
-    with pytest.raises(ValueError, match="reading-rates file"):
+    with pytest.raises(ValueError, match="not a goalmap.language.reading-rates measurement"):
         committed_reading_rates(tmp_path)
     path.unlink()
-    with pytest.raises(FileNotFoundError, match="make reading-rates"):
+    with pytest.raises(FileNotFoundError, match="make language-rates"):
         committed_reading_rates(tmp_path)
+
+
+@pytest.mark.slow
+def test_the_committed_understanding_rates_are_todays_code_s_and_round_trip(tmp_path):
+    from goalmap.experiments.catalog import understanding as und
+
+    refusal, relational = und.committed_rates()  # what chapter 10 shows
+    assert [r["task"] for r in refusal] == list(goalmap.envs.task_names())
+    assert [r["task"] for r in relational] == list(und.GOAL_TASKS)
+    # masspoint-goal's rows are what today's code computes from the same 5 draws of sentences
+    (again,) = und.refusal_rates(["masspoint-goal"])
+    kept = refusal[0]
+    assert kept.keys() == again.keys() and isinstance(kept["fpr"], np.ndarray) and isinstance(kept["point"], tuple)
+    for key in kept:
+        same = np.array_equal(kept[key], again[key]) if key in ("fpr", "tpr") else kept[key] == again[key]
+        assert same, key
+    assert und.relational_rates(["masspoint-goal"]) == relational[:1]
+    # written and read back in the form the functions give, one seed
+    path = und.write_rates(tmp_path, ["masspoint-goal"], seeds=[0])
+    ref1, rel1 = und.committed_rates(tmp_path)
+    assert rel1 == und.relational_rates(["masspoint-goal"], seeds=[0])
+    assert np.array_equal(ref1[0]["tpr"], und.refusal_rates(["masspoint-goal"], seeds=[0])[0]["tpr"])
+    data = json.loads(path.read_text())
+    del data["relational"][0]["grounded"]
+    path.write_text(json.dumps(data))
+    with pytest.raises(ValueError, match="'relational' must be a list of rows"):
+        und.committed_rates(tmp_path)
 
 
 def test_reading_rates_read_every_held_out_split_and_the_training_sentences_right():
@@ -109,7 +137,8 @@ def test_language_is_registered_as_an_extension():
     assert set(exp.config("quick").grid) <= set(get_experiment("data-efficiency").config("quick").grid)
     assert {r.task for r in plan_runs("language", "quick")} == set(QUICK_TASKS)
     assert len(plan_runs("language", "full")) == 4 * len(METHODS) * 5
-    assert len(plan_runs("language", "quick", tasks=["reacher-traj"])) == len(METHODS) * 2  # any task on demand
+    quick_seeds = len(goalmap.get_profile("quick").seeds)
+    assert len(plan_runs("language", "quick", tasks=["reacher-traj"])) == len(METHODS) * quick_seeds  # any task
 
 
 def test_planning_needs_no_encoder(monkeypatch):

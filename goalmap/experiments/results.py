@@ -270,3 +270,31 @@ def provenance() -> dict:
         "cpu": cpu_model(), "cpu_count": os.cpu_count(), "torch_threads": torch.get_num_threads(),
         "platform": platform.platform(),
     }
+
+
+# -- measurements kept beside the runs ---------------------------------------------------------
+
+def write_measurement(path, fmt: str, payload: dict) -> Path:
+    """Write a measurement that is not a run (chapter 10's reading rates, say) to ``path`` as JSON, atomically:
+    ``payload`` with its ``format`` (``fmt``) and :func:`provenance` (the code as this process started)."""
+    from goalmap.core.io import write_json_atomic
+
+    path = Path(path)
+    write_json_atomic(path, {**payload, "format": fmt, "provenance": provenance()})
+    return path
+
+
+def read_measurement(path, fmt: str, *, how: str) -> dict:
+    """The measurement :func:`write_measurement` wrote to ``path``, checked to be of format ``fmt``;
+    a missing file is a ``FileNotFoundError`` saying ``how`` to write it."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no {fmt} measurement at {path}: write it with {how}")
+    try:
+        data = json.loads(path.read_text())
+    except ValueError as exc:
+        raise ValueError(f"{path} is not JSON ({exc}): write it again with {how}") from exc
+    if not isinstance(data, dict) or data.get("format") != fmt:
+        raise ValueError(f"{path} is not a {fmt} measurement (its format: "
+                         f"{data.get('format') if isinstance(data, dict) else type(data).__name__!r})")
+    return data

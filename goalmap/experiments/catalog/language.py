@@ -128,38 +128,33 @@ def mean_reading_rates(rows: list[dict]) -> list[dict]:
 #: Where :func:`write_reading_rates` keeps the reading rates of every task, encoder and seed (in ``results/``).
 READING_FILE = "language-reading.json"
 READING_FORMAT = "goalmap.language.reading-rates"
+_HOW = "make language-rates"
 
 
 def write_reading_rates(results_dir, task_names=None, *, encoders=ENCODER_CHOICES, seeds=range(5)) -> Path:
     """Compute :func:`reading_rates` per seed (every task and :data:`ENCODER_CHOICES` unless told), and write them
     with their provenance to ``results_dir/``:data:`READING_FILE` (atomically); return its path. Chapter 10
     reads the file (:func:`committed_reading_rates`) instead of encoding every sentence of 5 seeds again."""
-    from goalmap.core.io import write_json_atomic
-    from goalmap.experiments.results import code_provenance, provenance
+    from goalmap.experiments.results import code_provenance, write_measurement
 
     code_provenance()  # the code as it is now, before the minutes of encoding
     rows = reading_rates(task_names, encoders=encoders, seeds=seeds, per_seed=True)
-    path = Path(results_dir) / READING_FILE
-    write_json_atomic(path, {"format": READING_FORMAT, "encoders": list(encoders),
-                             "seeds": [int(s) for s in seeds], "rows": rows, "provenance": provenance()})
-    return path
+    return write_measurement(Path(results_dir) / READING_FILE, READING_FORMAT,
+                             {"encoders": list(encoders), "seeds": [int(s) for s in seeds], "rows": rows})
 
 
 def committed_reading_rates(results_dir=None, *, per_seed: bool = False) -> list[dict]:
     """The reading rates :func:`write_reading_rates` kept in ``results_dir`` (default the project's
     ``results/``), averaged over their seeds as :func:`reading_rates` gives them (``per_seed``: as kept)."""
     from goalmap.experiments import PROJECT_ROOT
+    from goalmap.experiments.results import read_measurement
 
     path = Path(results_dir if results_dir is not None else PROJECT_ROOT / "results") / READING_FILE
-    if not path.is_file():
-        raise FileNotFoundError(f"no reading rates at {path}: write them with make reading-rates")
-    data = json.loads(path.read_text())
-    if not isinstance(data, dict) or data.get("format") != READING_FORMAT or not isinstance(data.get("rows"), list):
-        raise ValueError(f"{path} is not a reading-rates file (format {READING_FORMAT!r})")
+    rows = read_measurement(path, READING_FORMAT, how=_HOW).get("rows")
     keys = {"task", "encoder", "split", "seed", "read", "n"}
-    if any(not isinstance(r, dict) or set(r) != keys for r in data["rows"]):
-        raise ValueError(f"{path}: every row must have the keys {sorted(keys)}")
-    return data["rows"] if per_seed else mean_reading_rates(data["rows"])
+    if not isinstance(rows, list) or any(not isinstance(r, dict) or set(r) != keys for r in rows):
+        raise ValueError(f"{path}: its rows must be a list of rows with the keys {sorted(keys)}")
+    return rows if per_seed else mean_reading_rates(rows)
 
 
 def reading_markdown(rows: list[dict]) -> str:

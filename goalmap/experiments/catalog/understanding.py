@@ -24,10 +24,12 @@ from it), and average over them.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
-__all__ = ["GOAL_TASKS", "auc", "page_numbers", "refusal_markdown", "refusal_rates", "relational_markdown",
-           "relational_rates", "roc_curve"]
+__all__ = ["GOAL_TASKS", "UNDERSTANDING_FILE", "auc", "committed_rates", "page_numbers", "refusal_markdown",
+           "refusal_rates", "relational_markdown", "relational_rates", "roc_curve", "write_rates"]
 
 #: The tasks whose instructions name one target (where relations to the other targets apply).
 GOAL_TASKS = ("masspoint-goal", "reacher-goal")
@@ -191,3 +193,54 @@ def page_numbers(refusal: list[dict], relational: list[dict], *, seeds: int = 5)
         out[f"und-rel-{r['task']}-embedding"] = f"{r['embedding']:.0%}"
         out[f"und-rel-{r['task']}-grounded"] = f"{r['grounded']:.0%}"
     return out
+
+
+#: Where :func:`write_rates` keeps :func:`refusal_rates` and :func:`relational_rates` (in ``results/``).
+UNDERSTANDING_FILE = "language-understanding.json"
+UNDERSTANDING_FORMAT = "goalmap.language.understanding-rates"
+
+
+def _to_json(row: dict) -> dict:
+    return {k: (np.asarray(v, dtype=np.float64).tolist() if k in ("fpr", "tpr") else
+                list(v) if isinstance(v, tuple) else v) for k, v in row.items()}
+
+
+def _from_json(row: dict) -> dict:
+    return {k: (np.asarray(v, dtype=np.float64) if k in ("fpr", "tpr") else
+                tuple(v) if k in ("point", "n") else v) for k, v in row.items()}
+
+
+def write_rates(results_dir, task_names=None, *, seeds=range(5)) -> Path:
+    """Compute :func:`refusal_rates` (``task_names``, default every task) and :func:`relational_rates` (those of
+    them in :data:`GOAL_TASKS`) over ``seeds``, and write them with their provenance to
+    ``results_dir/``:data:`UNDERSTANDING_FILE` (atomically); return its path. Chapter 10 reads the file
+    (:func:`committed_rates`) instead of encoding every sentence of 5 seeds again."""
+    from goalmap.envs import task_names as all_tasks
+    from goalmap.experiments.results import code_provenance, write_measurement
+
+    code_provenance()  # the code as it is now, before the minutes of encoding
+    names = list(task_names or all_tasks())
+    seeds = [int(s) for s in seeds]
+    refusal = refusal_rates(names, seeds=seeds)
+    relational = relational_rates([n for n in names if n in GOAL_TASKS], seeds=seeds)
+    return write_measurement(Path(results_dir) / UNDERSTANDING_FILE, UNDERSTANDING_FORMAT,
+                             {"seeds": seeds, "refusal": [_to_json(r) for r in refusal],
+                              "relational": [_to_json(r) for r in relational]})
+
+
+def committed_rates(results_dir=None) -> tuple[list[dict], list[dict]]:
+    """``(refusal, relational)`` as :func:`write_rates` kept them in ``results_dir`` (default the project's
+    ``results/``), in the form :func:`refusal_rates` and :func:`relational_rates` give them."""
+    from goalmap.experiments import PROJECT_ROOT
+    from goalmap.experiments.results import read_measurement
+
+    path = Path(results_dir if results_dir is not None else PROJECT_ROOT / "results") / UNDERSTANDING_FILE
+    data = read_measurement(path, UNDERSTANDING_FORMAT, how="make language-rates")
+    parts = []
+    for part, keys in (("refusal", {"task", "auc", "fpr", "tpr", "refused", "by_kind", "point", "n"}),
+                       ("relational", {"task", "n", "embedding", "grounded", "refused"})):
+        rows = data.get(part)
+        if not isinstance(rows, list) or any(not isinstance(r, dict) or set(r) != keys for r in rows):
+            raise ValueError(f"{path}: its {part!r} must be a list of rows with the keys {sorted(keys)}")
+        parts.append([_from_json(r) for r in rows])
+    return parts[0], parts[1]
