@@ -207,7 +207,7 @@ def _to_json(row: dict) -> dict:
 
 def _from_json(row: dict) -> dict:
     return {k: (np.asarray(v, dtype=np.float64) if k in ("fpr", "tpr") else
-                tuple(v) if k in ("point", "n") else v) for k, v in row.items()}
+                tuple(v) if isinstance(v, list) and k in ("point", "n") else v) for k, v in row.items()}
 
 
 def write_rates(results_dir, task_names=None, *, seeds=range(5)) -> Path:
