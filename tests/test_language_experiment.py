@@ -14,11 +14,14 @@ from goalmap.experiments.catalog.language import (
     METHODS,
     QUICK_TASKS,
     LanguageConfig,
+    committed_reading_rates,
     english_task,
     evaluate_splits,
+    mean_reading_rates,
     pick_encoder,
     reading_rates,
     run_language,
+    write_reading_rates,
 )
 from goalmap.experiments.catalog.language_results import split_table
 from goalmap.language import EnglishInstructions, encoders
@@ -46,6 +49,55 @@ def test_pick_encoder_takes_an_encoder_only_where_it_reads_better_on_every_task(
         pick_encoder(_rates({("a", "x"): 0.6}))
 
 
+def test_the_committed_reading_rates_are_todays_code_s_and_round_trip(tmp_path):
+    # chapter 10 reads the committed rates: a seed of them is what today's code computes
+    kept = committed_reading_rates(per_seed=True)
+    assert {(r["task"], r["encoder"]) for r in kept} >= {(t, "minilm") for t in QUICK_TASKS}
+    assert sorted({r["seed"] for r in kept}) == [0, 1, 2, 3, 4]
+    again = reading_rates(["masspoint-goal"], encoders=("minilm",), seeds=[0], per_seed=True)
+    assert again == [r for r in kept if (r["task"], r["encoder"], r["seed"]) == ("masspoint-goal", "minilm", 0)]
+    assert committed_reading_rates() == mean_reading_rates(kept)
+    # written and read back: the per-seed rows exactly, averaged as reading_rates averages them
+    path = write_reading_rates(tmp_path, ["masspoint-goal"], encoders=("minilm",), seeds=[0, 1])
+    assert committed_reading_rates(tmp_path, per_seed=True) == reading_rates(
+        ["masspoint-goal"], encoders=("minilm",), seeds=[0, 1], per_seed=True)
+    assert committed_reading_rates(tmp_path) == reading_rates(["masspoint-goal"], encoders=("minilm",), seeds=[0, 1])
+    assert json.loads(path.read_text())["provenance"]["git_commit"]
+    path.write_text(json.dumps({"format": "something else", "rows": []}))
+    with pytest.raises(ValueError, match="not a goalmap.language.reading-rates measurement"):
+        committed_reading_rates(tmp_path)
+    path.unlink()
+    with pytest.raises(FileNotFoundError, match="make language-rates"):
+        committed_reading_rates(tmp_path)
+
+
+@pytest.mark.slow
+def test_the_committed_understanding_rates_are_todays_code_s_and_round_trip(tmp_path):
+    from goalmap.experiments.catalog import understanding as und
+
+    refusal, relational = und.committed_rates()  # what chapter 10 shows
+    assert [r["task"] for r in refusal] == list(goalmap.envs.task_names())
+    assert [r["task"] for r in relational] == list(und.GOAL_TASKS)
+    # masspoint-goal's rows are what today's code computes from the same 5 draws of sentences
+    (again,) = und.refusal_rates(["masspoint-goal"])
+    kept = refusal[0]
+    assert kept.keys() == again.keys() and isinstance(kept["fpr"], np.ndarray) and isinstance(kept["point"], tuple)
+    for key in kept:
+        same = np.array_equal(kept[key], again[key]) if key in ("fpr", "tpr") else kept[key] == again[key]
+        assert same, key
+    assert und.relational_rates(["masspoint-goal"]) == relational[:1]
+    # written and read back in the form the functions give, one seed
+    path = und.write_rates(tmp_path, ["masspoint-goal"], seeds=[0])
+    ref1, rel1 = und.committed_rates(tmp_path)
+    assert rel1 == und.relational_rates(["masspoint-goal"], seeds=[0])
+    assert np.array_equal(ref1[0]["tpr"], und.refusal_rates(["masspoint-goal"], seeds=[0])[0]["tpr"])
+    data = json.loads(path.read_text())
+    del data["relational"][0]["grounded"]
+    path.write_text(json.dumps(data))
+    with pytest.raises(ValueError, match="'relational' must be a list of rows"):
+        und.committed_rates(tmp_path)
+
+
 def test_reading_rates_read_every_held_out_split_and_the_training_sentences_right():
     rows = reading_rates(["masspoint-goal"], encoders=("minilm",), seeds=[0])
     by_split = {r["split"]: r for r in rows}
@@ -61,11 +113,11 @@ def test_reading_rates_read_every_held_out_split_and_the_training_sentences_righ
 
 @pytest.mark.slow
 def test_l1_runs_the_encoder_its_rule_picks():
-    # the rule on every task's reading rates (both encoders, 5 seeds, about 100 s) is applied and asserted
+    # the rule on every task's committed reading rates (both encoders, 5 seeds) is applied and asserted
     # where chapter 10 shows it, which nbval runs; here, that the experiment runs the configured encoder
     assert get_experiment("language").config("full").encoder == LanguageConfig().encoder
     assert get_experiment("language").config("quick").encoder == LanguageConfig().encoder
-    assert "rates = l1.reading_rates()" in _chapter_source()
+    assert "rates = l1.committed_reading_rates()" in _chapter_source()
     assert "assert picked == l1.LanguageConfig().encoder" in _chapter_source()
 
 
@@ -85,7 +137,8 @@ def test_language_is_registered_as_an_extension():
     assert set(exp.config("quick").grid) <= set(get_experiment("data-efficiency").config("quick").grid)
     assert {r.task for r in plan_runs("language", "quick")} == set(QUICK_TASKS)
     assert len(plan_runs("language", "full")) == 4 * len(METHODS) * 5
-    assert len(plan_runs("language", "quick", tasks=["reacher-traj"])) == len(METHODS) * 2  # any task on demand
+    quick_seeds = len(goalmap.get_profile("quick").seeds)
+    assert len(plan_runs("language", "quick", tasks=["reacher-traj"])) == len(METHODS) * quick_seeds  # any task
 
 
 def test_planning_needs_no_encoder(monkeypatch):
