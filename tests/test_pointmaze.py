@@ -225,10 +225,48 @@ def test_m1_runs_experiment_1s_protocol_on_the_maze_and_reads_both_radii(tasks, 
     numbers = m1.page_numbers(rows)
     assert numbers["m1-pointmaze-goal-ours-success"] == f"{curve[-1]['success']:.0%}"
     assert numbers["m1-pointmaze-traj-ours-success"] == "n/a"  # no run of it given
-    assert "| `pointmaze-goal` | ours | 1,200 |" in m1.maze_markdown(rows)
+    assert "| pointmaze-goal | ours | 1,200 |" in m1.maze_markdown(rows)
     with pytest.raises(ValueError, match="method"):
         m1.run_maze("pointmaze-goal", "sac", 0, "quick", m1.MAZE.config("quick"))
     from goalmap.report import report
 
     table = report.steps_markdown(tmp_path, "maze")  # the report's extension table, before any full run
     assert table.count("not yet measured (0 of 5 runs)") == 6 and "pointmaze-traj" in table
+
+
+def test_chapter_11s_sentences_say_no_more_than_their_numbers():
+    from goalmap.experiments.catalog import maze as m1
+
+    def row(task, method, steps, success, oracle=None):
+        r = {"task": task, "method": method, "steps": steps, "n": 5, "score": 0.3, "success": success,
+             "strict": success / 2}
+        return r if oracle is None else {**r, "oracle_success": oracle}
+
+    rows = [row("pointmaze-goal", "ours", 50_000, 0.96, 0.96), row("pointmaze-goal", "ours", 200_000, 0.92, 1.0),
+            row("pointmaze-goal", "ppo", 200_000, 0.8), row("pointmaze-traj", "ours", 200_000, 0.5, 0.9)]
+    said = m1.page_sentences(rows)
+    assert said["m1-answer-goal"].startswith("On the goal task, ours follows 92% of the instructions")
+    assert "at its best budget, 50,000 steps, 96%, which meets the bar of 90%" in said["m1-answer-goal"]
+    assert "PPO, trained on the benchmark's own dense reward, follows 80%." in said["m1-answer-goal"]
+    assert "BC" not in said["m1-answer-goal"]  # no BC rows: nothing said of it
+    assert "misses the bar of 80%" in said["m1-answer-traj"]
+    # ours 8 points below its oracle: not "as well as the buffer allows"; 50 points below: the mapping's gap
+    assert said["m1-transfer-goal"].startswith("On the goal task the buffer holds more than the mapping finds")
+    assert said["m1-transfer-traj"].startswith("On the trajectory task the buffer holds more than")
+    close = m1.page_sentences([row("pointmaze-goal", "ours", 200_000, 0.97, 1.0)])
+    assert close["m1-transfer-goal"].startswith("On the goal task ours follows as well as the buffer allows")
+    assert close["m1-answer-traj"].startswith("The trajectory task's runs are not all there yet")
+    quick = m1.page_sentences(rows, judge=False)  # the quick profile's budgets are not M1's: no bar
+    assert "bar" not in quick["m1-answer-goal"] and "bar" not in quick["m1-answer-traj"]
+
+
+def test_stacked_animations_hold_their_last_frame_and_pad_to_the_widest():
+    from goalmap.plots.animation import stack_frames
+
+    a, b = np.zeros((3, 4, 5, 3), np.uint8), np.full((2, 2, 7, 3), 9, np.uint8)
+    out = stack_frames([a, b], gap=1)
+    assert out.shape == (3, 4 + 1 + 2 + 1, 7, 3)
+    assert (out[2, 5:7, :, :] == 9).all()  # b held at its last frame
+    assert (out[:, :4, 5:] == 255).all() and (out[:, 4] == 255).all()  # padding and the gap are white
+    with pytest.raises(ValueError, match="animations"):
+        stack_frames([])

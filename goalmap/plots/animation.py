@@ -22,7 +22,7 @@ import numpy as np
 
 from goalmap.envs.drawing import draw_arena, instruction_colors
 
-__all__ = ["ANIMATION_SUFFIXES", "animation_bytes", "follow_frames", "path_frames", "save_animation"]
+__all__ = ["ANIMATION_SUFFIXES", "animation_bytes", "follow_frames", "path_frames", "save_animation", "stack_frames"]
 
 ANIMATION_SUFFIXES = (".gif", ".webp")
 
@@ -195,6 +195,18 @@ def _tile(panels, columns, hold):
         r, c = divmod(j, cols)
         out[:, r * (size + gap): r * (size + gap) + size, c * (size + gap): c * (size + gap) + size] = panels[:, j]
     return np.concatenate([out, np.repeat(out[-1:], hold, axis=0)]) if hold else out
+
+
+def stack_frames(animations, *, gap: int = 6) -> np.ndarray:
+    """Animations ``(frames, height, width, 3)`` one above the other, ``gap`` white rows apart: each held at
+    its last frame until the longest ends, each padded with white to the widest."""
+    animations = [np.asarray(a) for a in animations]
+    if not animations or any(a.ndim != 4 for a in animations):
+        raise ValueError("animations must be a non-empty list of (frames, height, width, channels) arrays")
+    n, width = max(len(a) for a in animations), max(a.shape[2] for a in animations)
+    held = [np.concatenate([a, np.repeat(a[-1:], n - len(a), axis=0)]) for a in animations]
+    padded = [np.pad(a, ((0, 0), (0, gap), (0, width - a.shape[2]), (0, 0)), constant_values=255) for a in held]
+    return np.concatenate(padded, axis=1)
 
 
 def animation_bytes(frames, *, fps: int = 12, format: str = "gif", colors: int = 128) -> bytes:

@@ -104,7 +104,7 @@ def maze_markdown(rows: list[dict]) -> str:
     pct = lambda x: "" if x is None else f"{x:.0%}"  # noqa: E731
     return markdown_table(
         ["task", "method", "steps", "seeds", "mean score", "within 0.45 m", "within 0.2 m", "oracle, 0.45 m"],
-        [[f"`{r['task']}`", r["method"], f"{r['steps']:,}", r["n"], f"{r['score']:.3f}", pct(r["success"]),
+        [[r["task"], r["method"], f"{r['steps']:,}", r["n"], f"{r['score']:.3f}", pct(r["success"]),
           pct(r["strict"]), pct(r.get("oracle_success"))] for r in rows])
 
 
@@ -122,6 +122,65 @@ def page_numbers(rows: list[dict]) -> dict:
             if method == "ours":
                 out[f"{key}-oracle"] = ("n/a" if last is None or "oracle_success" not in last
                                         else f"{last['oracle_success']:.0%}")
+    return out
+
+
+#: Chapter 11's bars (issue's targets, set before M1's runs): the share of instructions followed within the
+#: benchmark's radius at some budget of the grid, mean of the seeds; and how far below the oracle ours may
+#: stay for "as well as the buffer allows".
+GOAL_BAR, TRAJ_BAR, ORACLE_GAP = 0.9, 0.8, 0.05
+
+
+def _last(rows, task_name, method):
+    mine = [r for r in rows if r["task"] == task_name and r["method"] == method]
+    return max(mine, key=lambda r: r["steps"]) if mine else None
+
+
+def _best(rows, task_name):
+    mine = [r for r in rows if r["task"] == task_name and r["method"] == "ours"]
+    return max(mine, key=lambda r: (r["success"], -r["steps"])) if mine else None
+
+
+def page_sentences(rows: list[dict], *, judge: bool = True) -> dict:
+    """Chapter 11's sentences that state results, written from :func:`maze_table`'s ``rows`` (glued, so that
+    no sentence claims more than its numbers): ``m1-answer-goal``, ``m1-answer-traj``, ``m1-transfer-goal``
+    and ``m1-transfer-traj``; a task without runs is said to have none. ``judge=False`` (rows of the quick
+    profile, whose budgets are not M1's) leaves out the bars."""
+    pct = lambda x: f"{x:.0%}"  # noqa: E731
+    out = {}
+    for task_name, kind, bar in (("pointmaze-goal", "goal", GOAL_BAR), ("pointmaze-traj", "trajectory", TRAJ_BAR)):
+        ours, best = _last(rows, task_name, "ours"), _best(rows, task_name)
+        if ours is None:
+            none = (f"the {kind} task's runs are not all there yet (goalmap experiment maze --profile full "
+                    f"--task {task_name})")
+            out[f"m1-answer-{kind[:4]}"] = none[0].upper() + none[1:] + "."
+            out[f"m1-transfer-{kind[:4]}"] = out[f"m1-answer-{kind[:4]}"]
+            continue
+        answer = (f"On the {kind} task, ours follows {pct(ours['success'])} of the instructions within the "
+                  f"benchmark's radius of 0.45 m at its largest budget, {ours['steps']:,} steps "
+                  f"({pct(ours['strict'])} within 0.2 m)")
+        if judge:
+            met = "meets" if best["success"] >= bar else "misses"
+            answer += (f"; at its best budget, {best['steps']:,} steps, {pct(best['success'])}, which {met} the "
+                       f"bar of {pct(bar)} set before the runs")
+        answer += "."
+        for method, label in (("ppo", "PPO, trained on the benchmark's own dense reward,"),
+                              ("bc", "BC, with its most demonstrations,")):
+            other = _last(rows, task_name, method)
+            if other is not None:
+                answer += f" {label[0].upper() + label[1:]} follows {pct(other['success'])}."
+        oracle = ours.get("oracle_success")
+        if oracle is None:
+            transfer = f"ours follows {pct(ours['success'])} on the {kind} task; no oracle is recorded."
+        elif ours["success"] >= oracle - ORACLE_GAP:
+            transfer = (f"on the {kind} task ours follows as well as the buffer allows: {pct(ours['success'])}, "
+                        f"the buffer's best entries (the oracle) {pct(oracle)}, at the largest budget.")
+        else:
+            transfer = (f"on the {kind} task the buffer holds more than the mapping finds: the buffer's best "
+                        f"entries (the oracle) follow {pct(oracle)} of the instructions, ours "
+                        f"{pct(ours['success'])}, at the largest budget.")
+        out[f"m1-answer-{kind[:4]}"] = answer
+        out[f"m1-transfer-{kind[:4]}"] = transfer[0].upper() + transfer[1:]
     return out
 
 
