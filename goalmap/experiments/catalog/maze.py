@@ -142,8 +142,8 @@ def _best(rows, task_name):
 
 
 def page_sentences(rows: list[dict], *, judge: bool = True) -> dict:
-    """Chapter 11's sentences that state results, written from :func:`maze_table`'s ``rows`` (glued, so that
-    no sentence claims more than its numbers): ``m1-answer-goal``, ``m1-answer-traj``, ``m1-transfer-goal``
+    """Chapter 11's sentences that state results, in Markdown, written from :func:`maze_table`'s ``rows``
+    (glued, so that no sentence claims more than its numbers): ``m1-answer-goal``, ``m1-answer-traj``, ``m1-transfer-goal``
     and ``m1-transfer-traj``; a task without runs is said to have none. ``judge=False`` (rows of the quick
     profile, whose budgets are not M1's) leaves out the bars."""
     pct = lambda x: f"{x:.0%}"  # noqa: E731
@@ -151,8 +151,8 @@ def page_sentences(rows: list[dict], *, judge: bool = True) -> dict:
     for task_name, kind, bar in (("pointmaze-goal", "goal", GOAL_BAR), ("pointmaze-traj", "trajectory", TRAJ_BAR)):
         ours, best = _last(rows, task_name, "ours"), _best(rows, task_name)
         if ours is None:
-            none = (f"the {kind} task's runs are not all there yet (goalmap experiment maze --profile full "
-                    f"--task {task_name})")
+            none = (f"the {kind} task's runs are not all there yet (`goalmap experiment maze --profile full "
+                    f"--task {task_name}`)")
             out[f"m1-answer-{kind[:4]}"] = none[0].upper() + none[1:] + "."
             out[f"m1-transfer-{kind[:4]}"] = out[f"m1-answer-{kind[:4]}"]
             continue
