@@ -19,8 +19,10 @@ parts:
       - file: notebooks/08_action_swap
       - file: notebooks/09_noise_ablation
       - file: notebooks/10_language
+      - file: notebooks/11_maze
       - file: book/reproduction
   - caption: Back matter
     chapters:
       - file: book/cluster
+      - file: book/your_environment
       - file: book/bibliography
