@@ -35,7 +35,7 @@ test: notebooks browser
 
 # The longest chapters first (each runs whole on one worker), so that the short tests fill the cores at the end
 # instead of one long chapter running alone (pytest collects a path given twice once; xdist keeps this order).
-HEAVY_FIRST := $(addprefix notebooks/,10_language.ipynb 06_data_efficiency.ipynb 01_environments.ipynb \
+HEAVY_FIRST := $(addprefix notebooks/,10_language.ipynb 06_data_efficiency.ipynb 01_environments.ipynb 11_maze.ipynb \
 	07_instruction_swap.ipynb 04_following_instructions.ipynb 09_noise_ablation.ipynb 08_action_swap.ipynb)
 
 # Unit tests only, without slow learning runs or notebooks.
