@@ -125,8 +125,8 @@ def test_experiment_all_runs_every_experiment_in_one_sweep(tmp_path):
     code, text = _main("experiment", "all", "--profile", "quick", "--task", "masspoint-goal", "--method", "bc",
                        "--seeds", "0", "--quiet", "--results", str(tmp_path))
     assert code == 0
-    with_bc = [n for n in experiment_names() if plan_runs(n, "quick", tasks=None) and "bc" in
-               {r.method for r in plan_runs(n, "quick")}]
+    with_bc = [n for n in experiment_names()  # those with a BC run on masspoint-goal (not M1: the maze's tasks)
+               if any(r.method == "bc" and r.task == "masspoint-goal" for r in plan_runs(n, "quick"))]
     assert sorted(p.parent.name for p in tmp_path.glob("*/*.json")) == sorted(with_bc)
     for name in with_bc:
         assert f"{name}:" in text

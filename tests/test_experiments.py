@@ -8,6 +8,7 @@ from goalmap.experiments import (
     execute,
     experiment_config,
     experiment_names,
+    get_experiment,
     mean_curve,
     methods_of,
     plan_runs,
@@ -23,7 +24,7 @@ def _records(experiment="data-efficiency", seeds=(0, 1, 2)):
     """A small synthetic results fixture: ours falls faster than PPO; BC stays flat."""
     out = []
     grid = [1_000, 10_000, 100_000]
-    for task in TASK_NAMES:
+    for task in get_experiment(experiment).task_names():  # M1's: the maze's tasks
         eps = thresholds()[task]
         for method, scale in (("ours", 0.5), ("ppo", 5.0), ("bc", 3.0)):
             for s in seeds:
@@ -78,7 +79,6 @@ def test_threshold_table_and_markdown():
 def test_figures_draw_every_method_and_threshold(experiment, tmp_path):
     recs = _records(experiment)
     fig = plots.figure_experiment(recs, experiment, thresholds(), save_to=tmp_path / experiment)
-    from goalmap.experiments import get_experiment
 
     axes = [ax for ax in fig.axes if ax.axison]
     assert len(axes) == len(get_experiment(experiment).task_names())

@@ -18,6 +18,7 @@ pytest.importorskip("gymnasium_robotics", reason="the [robotics] extra (the test
 import goalmap  # noqa: E402
 from goalmap.envs import environment_names, load_optional, task_names, unregister_environment  # noqa: E402
 from goalmap.envs.demonstrators import demonstrate  # noqa: E402
+from goalmap.experiments import get_experiment, thresholds  # noqa: E402
 
 ARENAS = ("pointmaze", "pointmaze_medium")
 TASKS = [f"{arena}-{kind}" for arena in ARENAS for kind in ("goal", "traj")]
@@ -43,9 +44,12 @@ def geometry(tasks):
 
 def test_registered_on_first_use_only(tasks):
     unregister_environment("pointmaze")
-    assert "pointmaze-goal" not in task_names()
+    assert "pointmaze-goal" not in task_names(optional=True)
     task = goalmap.make_task("pointmaze-goal")  # registers it again
-    assert "pointmaze-goal" in task_names() and task.env_id == "goalmap/PointMazeUMazeGoal-v0"
+    assert "pointmaze-goal" in task_names(optional=True) and task.env_id == "goalmap/PointMazeUMazeGoal-v0"
+    assert "pointmaze-goal" not in task_names()  # the book's experiments still run over their own arenas only
+    assert all(not t.startswith("pointmaze") for t in get_experiment("data-efficiency").task_names())
+    assert thresholds()["pointmaze-goal"] == task.success_threshold
     from goalmap.cli import build_parser
 
     args = build_parser().parse_args(["follow", "pointmaze_medium-traj", "--budget-steps", "10", "--demos", "1"])

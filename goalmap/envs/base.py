@@ -249,6 +249,9 @@ def split_task_name(task_name: str) -> tuple[str, str]:
     return arena, kind
 
 
-def task_names() -> tuple:
-    """Every task name of every registered environment, environment by environment."""
-    return tuple(t for env in _REGISTRY.values() for t in env.task_names)
+def task_names(*, optional: bool = False) -> tuple:
+    """Every task name of every registered environment, environment by environment, but those of the optional
+    arenas (:data:`OPTIONAL_ENVIRONMENTS`): the tasks the book's experiments run over, whether or not a
+    PointMaze task was made in this process. ``optional=True``: the optional arenas registered so far too."""
+    return tuple(t for env in _REGISTRY.values() if optional or env.name not in OPTIONAL_ENVIRONMENTS
+                 for t in env.task_names)

@@ -110,10 +110,17 @@ def threshold_table(records: list[dict], thresholds: dict, x: str = "steps") -> 
 
 
 def thresholds() -> dict:
-    """Success threshold of every registered task name."""
+    """Success threshold of every task goalmap has: every registered task's, and the optional arenas' whose
+    extra is installed (:data:`goalmap.envs.OPTIONAL_ENVIRONMENTS`, registered here if they are not yet)."""
     from goalmap.envs import get_environment, split_task_name, task_names
+    from goalmap.envs.base import OPTIONAL_ENVIRONMENTS, load_optional
 
-    return {name: get_environment(split_task_name(name)[0]).success_threshold for name in task_names()}
+    for arena in OPTIONAL_ENVIRONMENTS:
+        try:
+            load_optional(arena)
+        except ImportError:  # the extra is not installed: no such task to draw
+            pass
+    return {name: get_environment(split_task_name(name)[0]).success_threshold for name in task_names(optional=True)}
 
 
 def threshold_markdown(records: list[dict], x_unit: str = "steps", label=str) -> str:

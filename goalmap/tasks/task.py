@@ -72,8 +72,8 @@ class Task:
                  seed: int | None = None, start_noise: float = 0.0, demonstrator: str | None = None):
         if isinstance(name, str):
             load_optional(name)  # an arena goalmap registers once asked for (goalmap.envs.OPTIONAL_ENVIRONMENTS)
-        if not isinstance(name, str) or name not in task_names():
-            raise ValueError(f"name must be one of {task_names()}, got {name!r}")
+        if not isinstance(name, str) or name not in task_names(optional=True):
+            raise ValueError(f"name must be one of {task_names(optional=True)}, got {name!r}")
         self.name = name
         self.arena, self.kind = split_task_name(name)
         self.environment = get_environment(self.arena)
