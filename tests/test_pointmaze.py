@@ -201,7 +201,7 @@ def test_the_library_imports_without_gymnasium_robotics():
             "    print('refused:', exc)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=240)
     assert out.returncode == 0, out.stderr
-    assert "refused: the PointMaze arenas need Gymnasium-Robotics: pip install 'goalmap[robotics]'" in out.stdout
+    assert "refused: the PointMaze arenas need Gymnasium-Robotics: pip install -e '.[robotics]'" in out.stdout
 
 
 # -- Experiment M1 ---------------------------------------------------------------------------------

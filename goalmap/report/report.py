@@ -267,11 +267,15 @@ def summary(results_dir, verdicts_: list | None = None, steps: list | None = Non
     """Steps to threshold and verdicts of the full results in ``results_dir``, as a JSON-ready dict.
 
     It depends on the results files only (no time stamp), so writing it twice
-    from the same results gives the same file.
+    from the same results gives the same file; its thresholds are those of the book's own arenas, whatever
+    optional arena is installed.
     """
+    from goalmap.envs import task_names
+
+    book_tasks = task_names()
     return {
         "format": "goalmap.experiments.summary", "version": 2, "profile": "full",
-        "thresholds": thresholds(),
+        "thresholds": {name: value for name, value in thresholds().items() if name in book_tasks},
         "steps_to_threshold": steps if steps is not None else steps_data(results_dir),
         "verdicts": [{"claim": v.number, "experiment": v.experiment, "text": v.claim, "sentence": v.sentence,
                       "rule": v.rule, "verdict": v.verdict, "missing_tasks": v.missing,
