@@ -108,14 +108,18 @@ def maze_markdown(rows: list[dict]) -> str:
           pct(r["strict"]), pct(r.get("oracle_success"))] for r in rows])
 
 
+def _last(rows, task_name, method):
+    mine = [r for r in rows if r["task"] == task_name and r["method"] == method]
+    return max(mine, key=lambda r: r["steps"]) if mine else None
+
+
 def page_numbers(rows: list[dict]) -> dict:
     """The numbers chapter 11 cites, as text, at each (task, method)'s largest budget (``"n/a"`` where it has
     no runs): ``m1-<task>-<method>-success`` and ``-strict``, and ``m1-<task>-ours-oracle``."""
     out = {}
     for task_name in MAZE_TASKS:
         for method in METHODS:
-            mine = [r for r in rows if r["task"] == task_name and r["method"] == method]
-            last = max(mine, key=lambda r: r["steps"]) if mine else None
+            last = _last(rows, task_name, method)
             key = f"m1-{task_name}-{method}"
             out[f"{key}-success"] = "n/a" if last is None else f"{last['success']:.0%}"
             out[f"{key}-strict"] = "n/a" if last is None else f"{last['strict']:.0%}"
@@ -131,11 +135,6 @@ def page_numbers(rows: list[dict]) -> dict:
 GOAL_BAR, TRAJ_BAR, ORACLE_GAP = 0.9, 0.8, 0.05
 
 
-def _last(rows, task_name, method):
-    mine = [r for r in rows if r["task"] == task_name and r["method"] == method]
-    return max(mine, key=lambda r: r["steps"]) if mine else None
-
-
 def _best(rows, task_name):
     mine = [r for r in rows if r["task"] == task_name and r["method"] == "ours"]
     return max(mine, key=lambda r: (r["success"], -r["steps"])) if mine else None
@@ -143,18 +142,18 @@ def _best(rows, task_name):
 
 def page_sentences(rows: list[dict], *, judge: bool = True) -> dict:
     """Chapter 11's sentences that state results, in Markdown, written from :func:`maze_table`'s ``rows``
-    (glued, so that no sentence claims more than its numbers): ``m1-answer-goal``, ``m1-answer-traj``, ``m1-transfer-goal``
-    and ``m1-transfer-traj``; a task without runs is said to have none. ``judge=False`` (rows of the quick
-    profile, whose budgets are not M1's) leaves out the bars."""
+    (glued, so that no sentence claims more than its numbers): ``m1-answer-goal``, ``m1-answer-traj``,
+    ``m1-transfer-goal`` and ``m1-transfer-traj``; a task without runs is said to have none.
+    ``judge=False`` (rows of the quick profile, whose budgets are not M1's) leaves out the bars."""
     pct = lambda x: f"{x:.0%}"  # noqa: E731
     out = {}
-    for task_name, kind, bar in (("pointmaze-goal", "goal", GOAL_BAR), ("pointmaze-traj", "trajectory", TRAJ_BAR)):
+    for task_name, kind, short, bar in (("pointmaze-goal", "goal", "goal", GOAL_BAR),
+                                        ("pointmaze-traj", "trajectory", "traj", TRAJ_BAR)):
         ours, best = _last(rows, task_name, "ours"), _best(rows, task_name)
         if ours is None:
-            none = (f"the {kind} task's runs are not all there yet (`goalmap experiment maze --profile full "
-                    f"--task {task_name}`)")
-            out[f"m1-answer-{kind[:4]}"] = none[0].upper() + none[1:] + "."
-            out[f"m1-transfer-{kind[:4]}"] = out[f"m1-answer-{kind[:4]}"]
+            none = (f"The {kind} task's runs are not all there yet (`goalmap experiment maze --profile full "
+                    f"--task {task_name}`).")
+            out[f"m1-answer-{short}"] = out[f"m1-transfer-{short}"] = none
             continue
         answer = (f"On the {kind} task, ours follows {pct(ours['success'])} of the instructions within the "
                   f"benchmark's radius of 0.45 m at its largest budget, {ours['steps']:,} steps "
@@ -179,8 +178,8 @@ def page_sentences(rows: list[dict], *, judge: bool = True) -> dict:
             transfer = (f"on the {kind} task the buffer holds more than the mapping finds: the buffer's best "
                         f"entries (the oracle) follow {pct(oracle)} of the instructions, ours "
                         f"{pct(ours['success'])}, at the largest budget.")
-        out[f"m1-answer-{kind[:4]}"] = answer
-        out[f"m1-transfer-{kind[:4]}"] = transfer[0].upper() + transfer[1:]
+        out[f"m1-answer-{short}"] = answer
+        out[f"m1-transfer-{short}"] = transfer[0].upper() + transfer[1:]
     return out
 
 
